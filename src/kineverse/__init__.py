@@ -1,0 +1,14 @@
+"""Kineverse: articulation models as math.
+
+Subpackages follow the layers of the design: :mod:`kineverse.math` (typed symbols,
+expressions, augmented gradients, spatial types, compilation, serialization). The exception
+hierarchy lives in :mod:`kineverse.errors`.
+"""
+
+from . import errors as errors
+from . import math as math
+from .errors import KineverseError as KineverseError
+
+__version__ = "0.1.0"
+
+__all__ = ["KineverseError", "__version__", "errors", "math"]

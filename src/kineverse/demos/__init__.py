@@ -1,0 +1,1 @@
+"""Runnable demonstrations of Kineverse (``kineverse demo NAME``)."""

@@ -1,0 +1,129 @@
+"""Fig. 4.11 of the thesis: a differential-drive base driven by constant wheel velocities.
+
+The base pose (x, y, θ) carries augmented gradients with extra entries for the wheel
+velocities (DESIGN §4): ∇x = {ẋ: 1, ω_l: r/2 cos θ, ω_r: r/2 cos θ}, ∇y likewise with
+sin θ, ∇θ = {θ̇: 1, ω_l: −r/L, ω_r: r/L}. The tangent of the pose is compiled once and
+integrated (classic Runge–Kutta, 4th order) for each wheel command, from the origin.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import math as km
+
+#: Wheel radius r [m] and wheel separation L [m] of the thesis' example.
+WHEEL_RADIUS = 0.05
+WHEEL_SEPARATION = 0.4
+#: The six (ω_l, ω_r) commands of Fig. 4.11 [rad/s].
+COMMANDS: tuple[tuple[float, float], ...] = (
+    (-0.8, -0.8), (-1.0, 0.0), (0.0, -1.0), (0.8, 0.8), (1.0, 0.0), (0.0, 1.0),
+)
+
+
+@dataclass(frozen=True)
+class DiffDriveBase:
+    """The symbolic pose of a differential-drive base named ``name``."""
+
+    x: km.Expr
+    y: km.Expr
+    theta: km.Expr
+    wheel_left: km.Symbol
+    wheel_right: km.Symbol
+    state: tuple[km.Symbol, km.Symbol, km.Symbol]
+
+    @property
+    def pose(self) -> km.Expr:
+        """T_world_base = T(x, y, 0) · Rz(θ)."""
+        return km.translation(self.x, self.y, 0) @ km.rotation_z(self.theta)
+
+
+def diff_drive_base(name: str = "base", *, radius: float = WHEEL_RADIUS,
+                    separation: float = WHEEL_SEPARATION) -> DiffDriveBase:
+    """Build the base pose with wheel-velocity extra entries in its gradients."""
+    x, y, th = (km.Position(f"{name}/{n}") for n in ("x", "y", "theta"))
+    wl, wr = km.Velocity(f"{name}/wheel_left"), km.Velocity(f"{name}/wheel_right")
+    half = radius / 2
+    return DiffDriveBase(
+        x=km.augment(x, {wl: half * km.cos(th), wr: half * km.cos(th)}),
+        y=km.augment(y, {wl: half * km.sin(th), wr: half * km.sin(th)}),
+        theta=km.augment(th, {wl: -radius / separation, wr: radius / separation}),
+        wheel_left=wl,
+        wheel_right=wr,
+        state=(x, y, th),
+    )
+
+
+def simulate(commands: Sequence[tuple[float, float]] = COMMANDS, *, steps: int = 100,
+             dt: float = 0.1, radius: float = WHEEL_RADIUS,
+             separation: float = WHEEL_SEPARATION) -> np.ndarray:
+    """Integrate the base pose along its tangent for each constant wheel command.
+
+    Returns:
+        An array (len(commands), steps + 1, 3) of (x, y, θ), starting at the origin.
+    """
+    base = diff_drive_base(radius=radius, separation=separation)
+    tangent = km.vstack([km.tangent(e) for e in (base.x, base.y, base.theta)])
+    args = [*base.state, *(s.derivative() for s in base.state), base.wheel_left,
+            base.wheel_right]
+    rate = km.compile(tangent, args)
+    out = np.zeros((len(commands), steps + 1, 3))
+    for i, (wl, wr) in enumerate(commands):
+        inputs = np.zeros(len(args))
+        inputs[6:] = (wl, wr)  # the base's own velocities stay 0: only the wheels drive
+
+        def f(s: np.ndarray, inputs: np.ndarray = inputs) -> np.ndarray:
+            inputs[:3] = s
+            return rate(inputs)
+
+        s = np.zeros(3)
+        for k in range(steps):
+            k1 = f(s)
+            k2 = f(s + dt / 2 * k1)
+            k3 = f(s + dt / 2 * k2)
+            k4 = f(s + dt * k3)
+            s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            out[i, k + 1] = s
+    return out
+
+
+def plot(trajectories: np.ndarray, commands: Sequence[tuple[float, float]], out: Path) -> Path:
+    """Draw the trajectories (with start and end headings) into a PNG file."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    for traj, (wl, wr) in zip(trajectories, commands, strict=True):
+        (line,) = ax.plot(traj[:, 0], traj[:, 1], label=f"ω_l={wl:+.1f}, ω_r={wr:+.1f} rad/s")
+        x, y, th = traj[-1]
+        ax.annotate("", xy=(x + 0.04 * np.cos(th), y + 0.04 * np.sin(th)), xytext=(x, y),
+                    arrowprops={"arrowstyle": "->", "color": line.get_color()})
+    ax.plot([0], [0], "ko", label="start (heading +x)")
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"Differential drive, r={WHEEL_RADIUS} m, L={WHEEL_SEPARATION} m, 10 s each")
+    ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def main(out: str | Path = "diffdrive.png", *, steps: int = 100, dt: float = 0.1) -> dict:
+    """Simulate the six commands, write the figure and return a summary."""
+    trajectories = simulate(COMMANDS, steps=steps, dt=dt)
+    path = plot(trajectories, COMMANDS, Path(out))
+    return {
+        "figure": str(path),
+        "final_poses": {f"{wl:+.1f},{wr:+.1f}": [round(float(v), 6) for v in traj[-1]]
+                        for (wl, wr), traj in zip(COMMANDS, trajectories, strict=True)},
+    }

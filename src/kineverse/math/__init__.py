@@ -1,0 +1,92 @@
+"""The math layer: typed symbols, expressions with augmented gradients, differentiable
+logic, spatial types, compilation and serialization (DESIGN §2).
+
+It depends on casadi and numpy only.
+"""
+
+from ._compile import CompiledFunction as CompiledFunction
+from ._compile import cache_dir as cache_dir
+from ._compile import compile as compile
+from ._expr import CustomNode as CustomNode
+from ._expr import Expr as Expr
+from ._expr import ExprLike as ExprLike
+from ._expr import as_expr as as_expr
+from ._expr import is_symbolic as is_symbolic
+from ._functions import acos as acos
+from ._functions import acosh as acosh
+from ._functions import asin as asin
+from ._functions import asinh as asinh
+from ._functions import atan as atan
+from ._functions import atan2 as atan2
+from ._functions import atanh as atanh
+from ._functions import ceil as ceil
+from ._functions import clip as clip
+from ._functions import cos as cos
+from ._functions import cosh as cosh
+from ._functions import exp as exp
+from ._functions import eye as eye
+from ._functions import floor as floor
+from ._functions import hstack as hstack
+from ._functions import if_else as if_else
+from ._functions import log as log
+from ._functions import matrix as matrix
+from ._functions import maximum as maximum
+from ._functions import minimum as minimum
+from ._functions import power as power
+from ._functions import sign as sign
+from ._functions import sin as sin
+from ._functions import sinh as sinh
+from ._functions import sqrt as sqrt
+from ._functions import tan as tan
+from ._functions import tanh as tanh
+from ._functions import vector as vector
+from ._functions import vstack as vstack
+from ._functions import zeros as zeros
+from ._gradient import augment as augment
+from ._gradient import free_symbols as free_symbols
+from ._gradient import gradient as gradient
+from ._gradient import jacobian as jacobian
+from ._gradient import subs as subs
+from ._gradient import tangent as tangent
+from ._logic import DEFAULT_SHARPNESS as DEFAULT_SHARPNESS
+from ._logic import gt as gt
+from ._logic import logic_and as logic_and
+from ._logic import logic_not as logic_not
+from ._logic import logic_or as logic_or
+from ._logic import lt as lt
+from ._serialize import from_json as from_json
+from ._serialize import gradient_from_json as gradient_from_json
+from ._serialize import to_json as to_json
+from ._spatial import axis_angle as axis_angle
+from ._spatial import axis_angle_from_matrix as axis_angle_from_matrix
+from ._spatial import cross as cross
+from ._spatial import dot as dot
+from ._spatial import inverse as inverse
+from ._spatial import norm as norm
+from ._spatial import point3 as point3
+from ._spatial import position_of as position_of
+from ._spatial import quaternion as quaternion
+from ._spatial import quaternion_from_matrix as quaternion_from_matrix
+from ._spatial import rotation_of as rotation_of
+from ._spatial import rotation_x as rotation_x
+from ._spatial import rotation_y as rotation_y
+from ._spatial import rotation_z as rotation_z
+from ._spatial import rpy as rpy
+from ._spatial import rpy_from_matrix as rpy_from_matrix
+from ._spatial import translation as translation
+from ._spatial import translation_of as translation_of
+from ._spatial import vector3 as vector3
+from ._spatial import x_axis as x_axis
+from ._spatial import y_axis as y_axis
+from ._spatial import z_axis as z_axis
+from ._symbols import ORDER_NAMES as ORDER_NAMES
+from ._symbols import Acceleration as Acceleration
+from ._symbols import Jerk as Jerk
+from ._symbols import Position as Position
+from ._symbols import Snap as Snap
+from ._symbols import Symbol as Symbol
+from ._symbols import Velocity as Velocity
+from ._symbols import dof_name as dof_name
+from ._symbols import symbol_from_name as symbol_from_name
+
+__all__ = [name for name in dir() if not name.startswith("_")]

@@ -1,0 +1,362 @@
+"""Compilation of expressions into fast numeric functions.
+
+``compile(outputs, args)`` turns any collection of expressions — a scalar, a vector, a stack
+of 4×4 poses, the matrices of a QP — into one callable with an explicit argument order.
+All outputs are computed by one CasADi function writing into one flat buffer; the numpy
+results are views of it, so a call costs one evaluation and no per-output conversion.
+
+Two backends:
+
+* ``"casadi"``: CasADi's SX virtual machine (no compiler needed);
+* ``"c"``: CasADi C code generation compiled with the system C compiler into a shared
+  library, cached on disk by the hash of the generated source; when no compiler works the
+  interpreted form is used and a :class:`RuntimeWarning` says why.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+
+from ..errors import CompileError
+from ._expr import Expr, as_expr
+from ._gradient import free_symbols
+from ._symbols import Symbol
+
+__all__ = ["CompiledFunction", "cache_dir", "compile"]
+
+Backend = Literal["casadi", "c"]
+_CHUNK = 64  # configurations per mapped CasADi call in the interpreted batch path
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries are cached: ``$KINEVERSE_CACHE_DIR`` or ``~/.cache/kineverse``."""
+    root = os.environ.get("KINEVERSE_CACHE_DIR") or os.path.join(
+        os.path.expanduser("~"), ".cache", "kineverse"
+    )
+    return Path(root) / "codegen"
+
+
+def _flatten_outputs(outputs: Any) -> tuple[list[Expr], Any]:
+    """Normalise outputs into a list of Exprs and a layout that rebuilds the structure."""
+    if isinstance(outputs, Mapping):
+        exprs: list[Expr] = []
+        layout = {}
+        for key, value in outputs.items():
+            sub, sub_layout = _flatten_outputs(value)
+            layout[key] = (len(exprs), sub_layout)
+            exprs.extend(sub)
+        return exprs, ("dict", layout)
+    if isinstance(outputs, (list, tuple)):
+        exprs = [as_expr(o) for o in outputs]
+        shapes = {e.shape for e in exprs}
+        if len(shapes) > 1:
+            raise CompileError(
+                f"a sequence of outputs is returned stacked, so its expressions must share "
+                f"one shape; got {sorted(shapes)}. Pass a dict for outputs of different shapes"
+            )
+        return exprs, ("stack", len(exprs))
+    return [as_expr(outputs)], ("single", None)
+
+
+def _out_shape(shape: tuple[int, int]) -> tuple[int, ...]:
+    rows, cols = shape
+    if (rows, cols) == (1, 1):
+        return ()
+    if cols == 1:
+        return (rows,)
+    return (rows, cols)
+
+
+class CompiledFunction:
+    """A compiled set of expressions; call with a vector of argument values.
+
+    ``f(x)`` takes a 1-D array ordered like :attr:`args` (or a mapping symbol → value) and
+    returns the outputs in the structure they were given: one array for one expression, a
+    stacked array ``(k, ...)`` for a sequence, a dict of arrays for a dict. Matrices come
+    out with their shape, column vectors as 1-D arrays, scalars as 0-d arrays.
+    ``f.batch(X)`` evaluates N configurations (rows of X) at once and prepends N.
+
+    A CompiledFunction reuses scratch memory and is not safe to call from several threads
+    at once; compile one per thread.
+    """
+
+    def __init__(
+        self,
+        exprs: list[Expr],
+        layout: Any,
+        args: tuple[Symbol, ...],
+        backend: Backend,
+        function: ca.Function,
+        library: Path | None,
+    ) -> None:
+        self.args = args
+        self.backend: Backend = backend
+        self.library = library
+        self._function = function
+        self._layout = layout
+        self._shapes = [e.shape for e in exprs]
+        self._offsets = np.cumsum([0] + [r * c for r, c in self._shapes]).tolist()
+        self.n_out = self._offsets[-1]
+        self._arg_shape = (len(args),)
+        self._finish = self._make_finish()
+        self._bind()
+
+    # -- backends --------------------------------------------------------------------------------
+    def _bind(self) -> None:
+        # Persistent argument/result buffers: a call copies in, runs, copies out.
+        self._in = np.zeros(len(self.args))
+        self._out = np.zeros(self.n_out)
+        if self.library is not None:
+            lib = ctypes.CDLL(str(self.library))
+            vp = ctypes.c_void_p
+            lib.kv_eval.argtypes = [vp, vp, vp]
+            lib.kv_eval_batch.argtypes = [vp, vp, ctypes.c_long, vp]
+            lib.kv_eval.restype = lib.kv_eval_batch.restype = ctypes.c_int
+            self._work = np.zeros(max(1, self._function.sz_w() + 8))
+            self._lib = lib
+            self._c_batch = lib.kv_eval_batch
+            self._run = functools.partial(
+                lib.kv_eval, self._in.ctypes.data, self._out.ctypes.data, self._work.ctypes.data
+            )
+        else:
+            buffer, self._run = self._function.buffer()
+            buffer.set_arg(0, memoryview(self._in))
+            buffer.set_res(0, memoryview(self._out))
+            self._buffer = buffer
+            self._maps: dict[int, tuple[Any, Any]] = {}
+
+    def _batch_into(self, xs: np.ndarray, out: np.ndarray) -> None:
+        n = xs.shape[0]
+        if self.library is not None:
+            self._c_batch(xs.ctypes.data, out.ctypes.data, n, self._work.ctypes.data)
+            return
+        done = 0
+        while done < n:
+            size = _CHUNK if n - done >= _CHUNK else n - done
+            buf, ev = self._map(size)
+            buf.set_arg(0, memoryview(xs[done : done + size]))
+            buf.set_res(0, memoryview(out[done : done + size]))
+            ev()
+            done += size
+
+    def _map(self, size: int) -> tuple[Any, Any]:
+        found = self._maps.get(size)
+        if found is None:
+            found = self._maps[size] = self._function.map(size).buffer()
+        return found
+
+    # -- calling ---------------------------------------------------------------------------------
+    def _vector(self, x: Any) -> np.ndarray:
+        if isinstance(x, Mapping):
+            missing = [s.name for s in self.args if s not in x]
+            if missing:
+                raise CompileError(
+                    f"no value given for {', '.join(missing)}", missing=tuple(missing)
+                )
+            x = [x[s] for s in self.args]
+        vec = np.ascontiguousarray(x, dtype=float)
+        if vec.shape != (len(self.args),):
+            raise CompileError(
+                f"expected {len(self.args)} argument values ordered like .args, got shape "
+                f"{vec.shape}"
+            )
+        return vec
+
+    def __call__(self, x: Any = ()) -> Any:
+        if type(x) is np.ndarray and x.shape == self._arg_shape:
+            np.copyto(self._in, x)
+        else:
+            self._in[:] = self._vector(x)
+        self._run()
+        return self._finish(self._out.copy(), ())
+
+    def batch(self, xs: Any) -> Any:
+        """Evaluate N configurations, the rows of ``xs`` (N × len(args)), in one call."""
+        arr = np.ascontiguousarray(xs, dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != len(self.args):
+            raise CompileError(
+                f"batch expects an array of shape (N, {len(self.args)}), got {arr.shape}"
+            )
+        out = np.empty((arr.shape[0], self.n_out))
+        if arr.shape[0]:
+            self._batch_into(arr, out)
+        return self._finish(out, (arr.shape[0],))
+
+    def _make_finish(self) -> Any:
+        """Precompute how the flat output buffer is cut into the user's structure."""
+
+        def part(layout: Any, start: int) -> Any:
+            kind, info = layout
+            if kind == "single":
+                return (
+                    self._offsets[start],
+                    self._offsets[start + 1],
+                    _out_shape(self._shapes[start]),
+                )
+            if kind == "stack":
+                inner = _out_shape(self._shapes[start]) if info else (0,)
+                return (self._offsets[start], self._offsets[start + info], (info, *inner))
+            return {key: part(sub, start + off) for key, (off, sub) in info.items()}
+
+        plan = part(self._layout, 0)
+        if isinstance(plan, tuple):
+            lo, hi, shape = plan
+            whole = lo == 0 and hi == self.n_out
+
+            def finish(flat: np.ndarray, lead: tuple[int, ...]) -> Any:
+                return (flat if whole else flat[..., lo:hi]).reshape(lead + shape)
+
+            return finish
+
+        def finish_tree(flat: np.ndarray, lead: tuple[int, ...], node: Any = plan) -> Any:
+            if isinstance(node, tuple):
+                lo, hi, shape = node
+                return flat[..., lo:hi].reshape(lead + shape)
+            return {key: finish_tree(flat, lead, sub) for key, sub in node.items()}
+
+        return finish_tree
+
+    def __repr__(self) -> str:
+        return (
+            f"CompiledFunction({len(self.args)} args, {self.n_out} outputs, "
+            f"backend={self.backend!r})"
+        )
+
+
+def compile(
+    outputs: Any,
+    args: Sequence[Symbol],
+    *,
+    backend: Backend = "casadi",
+    name: str = "kv_function",
+) -> CompiledFunction:
+    """Compile expressions into one numeric function of the symbols ``args``, in that order.
+
+    Args:
+        outputs: an expression, a sequence of same-shaped expressions (returned stacked), or
+            a dict of those (returned as a dict).
+        args: the argument order; every free symbol of the outputs must be in it.
+        backend: ``"casadi"`` (interpreted) or ``"c"`` (generated C, cached on disk).
+        name: a name for the generated function (diagnostics only).
+
+    Raises:
+        CompileError: if a free symbol is missing from ``args`` (named in the message), an
+            argument is not a typed symbol or appears twice, or the outputs are malformed.
+    """
+    exprs, layout = _flatten_outputs(outputs)
+    args = tuple(args)
+    for a in args:
+        if not isinstance(a, Symbol):
+            raise CompileError(f"arguments must be typed symbols, got {a!r}")
+    if len(set(args)) != len(args):
+        dupes = sorted({a.name for a in args if args.count(a) > 1})
+        raise CompileError(f"arguments appear more than once: {', '.join(dupes)}")
+    needed: set[Symbol] = set()
+    for e in exprs:
+        needed |= free_symbols(e)
+    missing = sorted(s.name for s in needed - set(args))
+    if missing:
+        raise CompileError(
+            f"the argument list lacks the free symbols {', '.join(missing)}; add them to args",
+            missing=tuple(missing),
+        )
+    # row-major flattening of every output, concatenated into one dense column
+    flat = [ca.densify(ca.vec(e.value_sx.T)) for e in exprs]
+    x = ca.vertcat(*[a.sx for a in args]) if args else ca.SX(0, 1)
+    out = ca.vertcat(*flat) if flat else ca.SX(0, 1)
+    function = ca.Function(name, [x], [out], ["x"], ["y"])
+    library = None
+    if backend == "c":
+        library = _build_library(function)
+        if library is None:
+            backend = "casadi"
+    elif backend != "casadi":
+        raise CompileError(f"unknown backend {backend!r}; choose 'casadi' or 'c'")
+    return CompiledFunction(exprs, layout, args, backend, function, library)
+
+
+_DRIVER = """
+/* kineverse driver: single and batched evaluation with caller-provided work memory */
+int kv_eval(const casadi_real* x, casadi_real* y, casadi_real* w) {
+  const casadi_real* arg[%(sz_arg)d]; casadi_real* res[%(sz_res)d];
+  casadi_int iw[%(sz_iw)d + 1];
+  arg[0] = x; res[0] = y;
+  return %(fname)s(arg, res, iw, w, 0);
+}
+int kv_eval_batch(const casadi_real* x, casadi_real* y, long n, casadi_real* w) {
+  const casadi_real* arg[%(sz_arg)d]; casadi_real* res[%(sz_res)d];
+  casadi_int iw[%(sz_iw)d + 1];
+  long i; int flag = 0;
+  for (i = 0; i < n; ++i) {
+    arg[0] = x + i * %(n_in)d; res[0] = y + i * %(n_out)d;
+    flag |= %(fname)s(arg, res, iw, w, 0);
+  }
+  return flag;
+}
+"""
+
+
+def _build_library(function: ca.Function) -> Path | None:
+    """Generate C for ``function``, compile it (cached by source hash) and return the .so."""
+    compiler = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+    if compiler is None:
+        warnings.warn(
+            "no C compiler found (set CC); using the interpreted backend",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator("kv_gen.c", {"with_header": False, "prefix": "kvgen_"})
+        gen.add(function)
+        gen.generate(tmp + os.sep)
+        source = Path(tmp, "kv_gen.c").read_text()
+    source += _DRIVER % {
+        "fname": function.name(),
+        "sz_arg": max(1, function.sz_arg()),
+        "sz_res": max(1, function.sz_res()),
+        "sz_iw": function.sz_iw(),
+        "n_in": function.nnz_in(0),
+        "n_out": function.nnz_out(0),
+    }
+    flags = ["-O2", "-shared", "-fPIC"]
+    digest = hashlib.sha256((source + " ".join(flags) + ca.__version__).encode()).hexdigest()
+    target_dir = cache_dir()
+    target = target_dir / f"kv_{digest[:32]}.so"
+    if target.exists():
+        return target
+    try:
+        target_dir.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=target_dir) as tmp:
+            src = Path(tmp, "f.c")
+            src.write_text(source)
+            lib = Path(tmp, "f.so")
+            subprocess.run(
+                [compiler, *flags, "-o", str(lib), str(src), "-lm"],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            os.replace(lib, target)  # atomic: concurrent builders never see a partial file
+    except (OSError, subprocess.CalledProcessError) as exc:
+        detail = getattr(exc, "stderr", "") or str(exc)
+        warnings.warn(
+            f"C compilation failed, using the interpreted backend: {detail[:500]}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return None
+    return target

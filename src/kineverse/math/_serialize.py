@@ -1,0 +1,330 @@
+"""Language-neutral JSON form of expressions (format ``kineverse.expr``, version 1).
+
+A document holds a *node table* in which every shared sub-expression appears once, so a
+deep kinematic chain serializes to a size linear in its depth::
+
+    {"format": "kineverse.expr", "version": 1,
+     "nodes":   [["sym", "a__position"], ["const", 2.0], ["sin", 0], ["mul", 2, 1], ...],
+     "exprs":   [{"shape": [1, 1], "data": [3]}, ...],
+     "customs": [{"value": 0, "base": 1, "entries": [["w__velocity", 2]]}, ...],
+     "root":    0}
+
+* ``nodes[i]`` is ``[op, arg...]``: ``["sym", name]`` a typed symbol (``<dof>__<order>``),
+  ``["const", x]`` a number (``"inf"``, ``"-inf"``, ``"nan"`` as strings),
+  ``["custom", k]`` the placeholder of custom node ``k``, or an operation whose arguments
+  are indices of earlier nodes. Operations: unary ``neg exp log sqrt sq twice sin cos tan
+  asin acos atan floor ceil fabs sign not erf inv sinh cosh tanh asinh acosh atanh erfinv
+  log1p expm1`` (``sq``: x², ``twice``: 2x, ``inv``: 1/x); binary ``add sub mul div pow
+  constpow lt le eq ne and or if_else_zero fmin fmax atan2 copysign fmod hypot remainder``
+  (``if_else_zero(c, x)``: x if c ≠ 0 else 0).
+* ``exprs[j]`` is a matrix: its shape and its elements' node indices in row-major order.
+* ``customs[k]`` is a custom gradient node: its value, the base of its gradient (null:
+  the value) and its gradient entries, all as indices into ``exprs`` (see
+  :func:`kineverse.math.augment`).
+* ``root`` mirrors the serialized structure: an index into ``exprs``, a list of roots or
+  an object of roots.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+
+from ..errors import SerializationError, SymbolError
+from ._expr import CustomNode, Expr, _make, as_expr
+from ._symbols import Symbol, symbol_from_name, symbol_from_sx
+
+__all__ = ["FORMAT", "VERSION", "from_json", "gradient_from_json", "to_json"]
+
+FORMAT = "kineverse.expr"
+VERSION = 1
+
+_UNARY = (
+    "neg exp log sqrt sq twice sin cos tan asin acos atan floor ceil fabs sign not erf "
+    "inv sinh cosh tanh asinh acosh atanh erfinv log1p expm1"
+).split()
+_BINARY = (
+    "add sub mul div pow constpow lt le eq ne and or if_else_zero fmin fmax atan2 "
+    "copysign fmod hypot remainder"
+).split()
+_OPS: dict[str, tuple[int, int]] = {
+    **{n: (getattr(ca, "OP_" + n.upper()), 1) for n in _UNARY},
+    **{n: (getattr(ca, "OP_" + n.upper()), 2) for n in _BINARY},
+}
+_NAMES = {code: name for name, (code, _) in _OPS.items()}
+
+
+def _const_out(value: float) -> Any:
+    return value if math.isfinite(value) else str(value)
+
+
+def _const_in(value: Any, where: str) -> float:
+    if isinstance(value, str) and value in ("inf", "-inf", "nan"):
+        return float(value)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    raise SerializationError(f"{where}: constant must be a number or 'inf'/'-inf'/'nan'")
+
+
+# -- writing ---------------------------------------------------------------------------------------
+def to_json(tree: Any) -> dict[str, Any]:
+    """Serialize an expression, or a list/dict (str keys) of them, to a JSON-ready dict.
+
+    Augmented gradients serialize as ``{symbol.name: expr}``; read them back with
+    :func:`gradient_from_json`.
+    """
+    exprs: list[Expr] = []
+    customs: list[CustomNode] = []
+    custom_index: dict[int, int] = {}
+    records: list[tuple[int, int | None, list[tuple[str, int]]]] = []
+
+    def add_expr(e: Expr) -> int:
+        index = len(exprs)
+        exprs.append(e)
+        for node in (e.nodes or {}).values():
+            add_custom(node)
+        return index
+
+    def add_custom(node: CustomNode) -> None:
+        if node.key in custom_index:
+            return
+        custom_index[node.key] = -1  # reserve: nested customs are numbered first
+        record = (
+            add_expr(node.value),
+            None if node.base is None else add_expr(node.base),
+            [(k.name, add_expr(v)) for k, v in node.entries.items()],
+        )
+        customs.append(node)
+        custom_index[node.key] = len(customs) - 1
+        records.append(record)
+
+    def walk(value: Any) -> Any:
+        if isinstance(value, Mapping):
+            out = {}
+            for key, sub in value.items():
+                if not isinstance(key, str):
+                    key = key.name if isinstance(key, Symbol) else None
+                    if key is None:
+                        raise SerializationError("object keys must be strings or typed symbols")
+                out[key] = walk(sub)
+            return out
+        if isinstance(value, (list, tuple)):
+            return [walk(v) for v in value]
+        return add_expr(as_expr(value))
+
+    root = walk(tree)
+    nodes, data = _node_table(exprs, custom_index)
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "nodes": nodes,
+        "exprs": [{"shape": list(e.shape), "data": d} for e, d in zip(exprs, data, strict=True)],
+        "customs": [
+            {"value": v, "base": b, "entries": [list(x) for x in ent]} for v, b, ent in records
+        ],
+        "root": root,
+    }
+
+
+def _node_table(exprs: list[Expr], custom_index: dict[int, int]) -> tuple[list, list[list[int]]]:
+    flat = [ca.densify(ca.vec(e.sx.T)) for e in exprs]  # row-major elements
+    out = ca.vertcat(*flat) if flat else ca.SX(0, 1)
+    inputs = ca.symvar(out)
+    f = ca.Function(
+        "serialize",
+        [ca.vertcat(*inputs) if inputs else ca.SX(0, 1)],
+        [out],
+        {"live_variables": False},
+    )
+    nodes: list[list[Any]] = []
+    slot: dict[int, int] = {}  # work index -> node index
+    elements: list[int] = [0] * out.numel()
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op == ca.OP_OUTPUT:
+            elements[f.instruction_output(k)[1]] = slot[f.instruction_input(k)[0]]
+            continue
+        target = f.instruction_output(k)[0]
+        if op == ca.OP_INPUT:
+            sym = inputs[f.instruction_input(k)[1]]
+            key = sym.element_hash()
+            if key in custom_index:
+                nodes.append(["custom", custom_index[key]])
+            else:
+                typed = symbol_from_sx(sym)
+                if typed is None:
+                    raise SerializationError(
+                        f"symbol {sym.name()!r} is not a typed symbol and cannot be serialized"
+                    )
+                nodes.append(["sym", typed.name])
+        elif op == ca.OP_CONST:
+            nodes.append(["const", _const_out(float(f.instruction_constant(k)))])
+        elif op in _NAMES:
+            args = f.instruction_input(k)
+            arity = _OPS[_NAMES[op]][1]
+            nodes.append([_NAMES[op], *[slot[a] for a in args[:arity]]])
+        else:
+            raise SerializationError(f"CasADi operation code {op} has no serialized form")
+        slot[target] = len(nodes) - 1
+    data, start = [], 0
+    for e in exprs:
+        n = e.shape[0] * e.shape[1]
+        data.append(elements[start : start + n])
+        start += n
+    return nodes, data
+
+
+# -- reading ---------------------------------------------------------------------------------------
+def _field(doc: Mapping, key: str, kind: type, where: str) -> Any:
+    if key not in doc:
+        raise SerializationError(f"{where}: missing field {key!r}")
+    value = doc[key]
+    if not isinstance(value, kind):
+        raise SerializationError(f"{where}: field {key!r} must be a {kind.__name__}")
+    return value
+
+
+def _index(value: Any, limit: int, where: str) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value < limit:
+        raise SerializationError(f"{where}: {value!r} is not an index below {limit}")
+    return value
+
+
+def from_json(doc: Mapping[str, Any]) -> Any:
+    """Read a document written by :func:`to_json` back into expressions.
+
+    Raises:
+        SerializationError: naming the node, expression or field that is malformed.
+    """
+    if not isinstance(doc, Mapping):
+        raise SerializationError("an expression document must be a JSON object")
+    if doc.get("format") != FORMAT:
+        raise SerializationError(f"not a {FORMAT!r} document (format={doc.get('format')!r})")
+    if doc.get("version") != VERSION:
+        raise SerializationError(
+            f"unsupported {FORMAT} version {doc.get('version')!r}; "
+            f"this Kineverse reads version {VERSION}"
+        )
+    raw_nodes = _field(doc, "nodes", list, "document")
+    raw_exprs = _field(doc, "exprs", list, "document")
+    raw_customs = _field(doc, "customs", list, "document")
+    placeholders = [ca.SX.sym("_custom") for _ in raw_customs]
+    sx_nodes = _read_nodes(raw_nodes, placeholders)
+
+    matrices: list[ca.SX] = []
+    for j, raw in enumerate(raw_exprs):
+        where = f"exprs[{j}]"
+        if not isinstance(raw, Mapping):
+            raise SerializationError(f"{where}: must be an object")
+        shape = _field(raw, "shape", list, where)
+        if len(shape) != 2 or not all(isinstance(s, int) and s >= 0 for s in shape):
+            raise SerializationError(f"{where}: shape must be two non-negative integers")
+        data = _field(raw, "data", list, where)
+        if len(data) != shape[0] * shape[1]:
+            raise SerializationError(f"{where}: {len(data)} elements for shape {shape}")
+        elems = [sx_nodes[_index(d, len(sx_nodes), where)] for d in data]
+        rows = [
+            ca.horzcat(*elems[r * shape[1] : (r + 1) * shape[1]]) if shape[1] else ca.SX(1, 0)
+            for r in range(shape[0])
+        ]
+        matrices.append(ca.vertcat(*rows) if shape[0] else ca.SX(0, shape[1]))
+
+    key_of = {p.element_hash(): k for k, p in enumerate(placeholders)}
+    built: dict[int, CustomNode] = {}
+    building: set[int] = set()
+
+    def expr(j: int) -> Expr:
+        sx = matrices[j]
+        found = [key_of[s.element_hash()] for s in ca.symvar(sx) if s.element_hash() in key_of]
+        nodes = {placeholders[k].element_hash(): custom(k) for k in found}
+        return _make(sx, nodes or None)
+
+    def custom(k: int) -> CustomNode:
+        if k in built:
+            return built[k]
+        where = f"customs[{k}]"
+        if k in building:
+            raise SerializationError(f"{where}: custom nodes refer to each other in a cycle")
+        building.add(k)
+        raw = raw_customs[k]
+        if not isinstance(raw, Mapping):
+            raise SerializationError(f"{where}: must be an object")
+        value = expr(_index(raw.get("value"), len(matrices), where))
+        base = raw.get("base")
+        base_expr = None if base is None else expr(_index(base, len(matrices), where))
+        entries = {}
+        for item in _field(raw, "entries", list, where):
+            if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], str)):
+                raise SerializationError(f"{where}: entries must be [symbol name, expr index]")
+            try:
+                sym = symbol_from_name(item[0])
+            except SymbolError as exc:
+                raise SerializationError(f"{where}: {exc}") from exc
+            entries[sym] = expr(_index(item[1], len(matrices), where))
+        node = CustomNode(value, base_expr, entries, placeholder=placeholders[k])
+        built[k] = node
+        return node
+
+    def tree(value: Any, where: str) -> Any:
+        if isinstance(value, Mapping):
+            return {key: tree(sub, f"{where}.{key}") for key, sub in value.items()}
+        if isinstance(value, list):
+            return [tree(sub, f"{where}[{i}]") for i, sub in enumerate(value)]
+        return expr(_index(value, len(matrices), where))
+
+    if "root" not in doc:
+        raise SerializationError("document: missing field 'root'")
+    return tree(doc["root"], "root")
+
+
+def _read_nodes(raw_nodes: list, placeholders: list[ca.SX]) -> list[ca.SX]:
+    out: list[ca.SX] = []
+    for i, raw in enumerate(raw_nodes):
+        where = f"nodes[{i}]"
+        if not isinstance(raw, list) or not raw or not isinstance(raw[0], str):
+            raise SerializationError(f"{where}: must be a list [op, args...]")
+        op, args = raw[0], raw[1:]
+        if op == "sym":
+            if len(args) != 1 or not isinstance(args[0], str):
+                raise SerializationError(f"{where}: 'sym' takes one symbol name")
+            try:
+                out.append(symbol_from_name(args[0]).sx)
+            except SymbolError as exc:
+                raise SerializationError(f"{where}: {exc}") from exc
+        elif op == "const":
+            if len(args) != 1:
+                raise SerializationError(f"{where}: 'const' takes one number")
+            out.append(ca.SX(_const_in(args[0], where)))
+        elif op == "custom":
+            if len(args) != 1:
+                raise SerializationError(f"{where}: 'custom' takes one index")
+            out.append(placeholders[_index(args[0], len(placeholders), where)])
+        elif op in _OPS:
+            code, arity = _OPS[op]
+            if len(args) != arity:
+                raise SerializationError(f"{where}: {op!r} takes {arity} argument(s)")
+            operands = [out[_index(a, i, where)] for a in args]
+            out.append(
+                ca.SX.unary(code, operands[0])
+                if arity == 1
+                else ca.SX.binary(code, operands[0], operands[1])
+            )
+        else:
+            raise SerializationError(
+                f"{where}: unknown operation {op!r}; known: sym, const, custom, " + ", ".join(_OPS)
+            )
+    return out
+
+
+def gradient_from_json(doc: Mapping[str, Any]) -> dict[Symbol, Expr]:
+    """Read an augmented gradient serialized as ``to_json({sym.name: expr})``."""
+    raw = from_json(doc)
+    if not isinstance(raw, dict):
+        raise SerializationError("a gradient document's root must be an object")
+    try:
+        return {symbol_from_name(k): v for k, v in raw.items()}
+    except SymbolError as exc:
+        raise SerializationError(f"gradient key: {exc}") from exc

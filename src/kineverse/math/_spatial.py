@@ -1,0 +1,288 @@
+"""Spatial types: 4×4 homogeneous transforms, points and vectors.
+
+Conventions (docs/conventions.md): ``T_parent_child`` maps child coordinates to parent
+coordinates, ``p_parent = T_parent_child @ p_child``; points have w = 1, vectors w = 0;
+quaternions are ordered (x, y, z, w); RPY is the URDF convention Rz(yaw)·Ry(pitch)·Rx(roll);
+angles in radians, lengths in metres.
+
+Every function works on numbers (returning numpy arrays: 4×4 matrices, 1-D vectors) and on
+expressions (returning Exprs: 4×4 matrices, (n, 1) columns) alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ._expr import is_symbolic
+from ._functions import (
+    atan2,
+    cos,
+    greater_equal,
+    if_else,
+    less,
+    matrix,
+    maximum,
+    sin,
+    sqrt,
+    vector,
+)
+
+__all__ = [
+    "axis_angle",
+    "axis_angle_from_matrix",
+    "cross",
+    "dot",
+    "inverse",
+    "norm",
+    "point3",
+    "position_of",
+    "quaternion",
+    "quaternion_from_matrix",
+    "rotation_of",
+    "rotation_x",
+    "rotation_y",
+    "rotation_z",
+    "rpy",
+    "rpy_from_matrix",
+    "translation",
+    "translation_of",
+    "vector3",
+    "x_axis",
+    "y_axis",
+    "z_axis",
+]
+
+_TINY = 1e-12
+
+
+def translation(x: Any = 0.0, y: Any = 0.0, z: Any = 0.0) -> Any:
+    """T(x, y, z): a pure translation."""
+    return matrix([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
+
+
+def rotation_x(angle: Any) -> Any:
+    """Rotation about the x axis by ``angle``."""
+    c, s = cos(angle), sin(angle)
+    return matrix([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+
+
+def rotation_y(angle: Any) -> Any:
+    """Rotation about the y axis by ``angle``."""
+    c, s = cos(angle), sin(angle)
+    return matrix([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1]])
+
+
+def rotation_z(angle: Any) -> Any:
+    """Rotation about the z axis by ``angle``."""
+    c, s = cos(angle), sin(angle)
+    return matrix([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+
+
+def axis_angle(axis: Sequence[Any] | Any, angle: Any) -> Any:
+    """Rotation by ``angle`` about ``axis`` (Rodrigues): R = cI + s[a]× + (1 − c)aaᵀ.
+
+    A numeric axis is normalised; a symbolic axis must already be a unit vector.
+    """
+    if not is_symbolic(axis):
+        axis = np.asarray(axis, dtype=float).reshape(-1)[:3]
+        length = float(np.linalg.norm(axis))
+        if length < _TINY:
+            raise ValueError(f"rotation axis {axis.tolist()} has zero length")
+        axis = axis / length
+    x, y, z = axis[0], axis[1], axis[2]
+    c, s = cos(angle), sin(angle)
+    t = 1 - c
+    return matrix(
+        [
+            [c + x * x * t, x * y * t - z * s, x * z * t + y * s, 0],
+            [y * x * t + z * s, c + y * y * t, y * z * t - x * s, 0],
+            [z * x * t - y * s, z * y * t + x * s, c + z * z * t, 0],
+            [0, 0, 0, 1],
+        ]
+    )
+
+
+def rpy(roll: Any, pitch: Any, yaw: Any) -> Any:
+    """Rotation from roll, pitch, yaw in the URDF convention Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    return rotation_z(yaw) @ rotation_y(pitch) @ rotation_x(roll)
+
+
+def quaternion(x: Any, y: Any, z: Any, w: Any) -> Any:
+    """Rotation from a quaternion (x, y, z, w); a non-unit quaternion is normalised."""
+    s = 2 / (x * x + y * y + z * z + w * w)
+    return matrix(
+        [
+            [1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w), 0],
+            [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w), 0],
+            [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y), 0],
+            [0, 0, 0, 1],
+        ]
+    )
+
+
+def point3(x: Any, y: Any, z: Any) -> Any:
+    """A point (x, y, z, 1)."""
+    return vector([x, y, z, 1])
+
+
+def vector3(x: Any, y: Any, z: Any) -> Any:
+    """A free vector (x, y, z, 0)."""
+    return vector([x, y, z, 0])
+
+
+def _el(m: Any, i: int, j: int) -> Any:
+    return m[i, j]
+
+
+def inverse(T: Any) -> Any:
+    """The inverse of a rigid transform: [Rᵀ, −Rᵀp]."""
+    r = [[_el(T, i, j) for j in range(3)] for i in range(3)]
+    p = [_el(T, i, 3) for i in range(3)]
+    rows = [
+        [r[0][i], r[1][i], r[2][i], -(r[0][i] * p[0] + r[1][i] * p[1] + r[2][i] * p[2])]
+        for i in range(3)
+    ]
+    return matrix([*rows, [0, 0, 0, 1]])
+
+
+def position_of(T: Any) -> Any:
+    """The origin of the child frame as a point (x, y, z, 1)."""
+    return point3(_el(T, 0, 3), _el(T, 1, 3), _el(T, 2, 3))
+
+
+def translation_of(T: Any) -> Any:
+    """The translation part of T as a 4×4 transform."""
+    return translation(_el(T, 0, 3), _el(T, 1, 3), _el(T, 2, 3))
+
+
+def rotation_of(T: Any) -> Any:
+    """The rotation part of T as a 4×4 transform."""
+    r = [[_el(T, i, j) for j in range(3)] for i in range(3)]
+    return matrix([[*row, 0] for row in r] + [[0, 0, 0, 1]])
+
+
+def x_axis(T: Any) -> Any:
+    """The child's x axis in the parent frame, as a vector (w = 0)."""
+    return vector3(_el(T, 0, 0), _el(T, 1, 0), _el(T, 2, 0))
+
+
+def y_axis(T: Any) -> Any:
+    """The child's y axis in the parent frame, as a vector (w = 0)."""
+    return vector3(_el(T, 0, 1), _el(T, 1, 1), _el(T, 2, 1))
+
+
+def z_axis(T: Any) -> Any:
+    """The child's z axis in the parent frame, as a vector (w = 0)."""
+    return vector3(_el(T, 0, 2), _el(T, 1, 2), _el(T, 2, 2))
+
+
+def _items(v: Any) -> list[Any]:
+    if is_symbolic(v):
+        return [v[i] for i in range(v.shape[0] * v.shape[1])]
+    return list(np.asarray(v, dtype=float).reshape(-1))
+
+
+def dot(a: Any, b: Any) -> Any:
+    """Σ a_i b_i over all components."""
+    xs, ys = _items(a), _items(b)
+    if len(xs) != len(ys):
+        raise ValueError(f"dot of vectors of length {len(xs)} and {len(ys)}")
+    total = xs[0] * ys[0]
+    for x, y in zip(xs[1:], ys[1:], strict=True):
+        total = total + x * y
+    return total
+
+
+def norm(v: Any) -> Any:
+    """The Euclidean norm ‖v‖ (a vector's w = 0 does not contribute)."""
+    return sqrt(dot(v, v))
+
+
+def cross(a: Any, b: Any) -> Any:
+    """a × b of the first three components; 4-vectors give a vector (w = 0)."""
+    x, y = _items(a), _items(b)
+    c = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]]
+    return vector3(*c) if len(x) == 4 else vector(c)
+
+
+def axis_angle_from_matrix(T: Any) -> tuple[Any, Any]:
+    """(axis, angle) of the rotation part of T, angle in [0, π], axis a unit 3-vector.
+
+    Well defined everywhere: near the identity the axis comes from the skew part (and is
+    (0, 0, 1) at the identity itself), near π from the symmetric part, so neither branch
+    divides by a vanishing sin θ.
+    """
+    r = [[_el(T, i, j) for j in range(3)] for i in range(3)]
+    c = (r[0][0] + r[1][1] + r[2][2] - 1) / 2
+    v = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]]  # 2 sin θ · axis
+    v_norm = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    angle = atan2(v_norm / 2, c)
+    # skew branch (θ ≤ π/2): axis = v / ‖v‖, (0, 0, 1) at the identity
+    tiny = less(v_norm, _TINY)
+    safe = maximum(v_norm, _TINY)
+    skew = [
+        if_else(tiny, 0.0, v[0] / safe),
+        if_else(tiny, 0.0, v[1] / safe),
+        if_else(tiny, 1.0, v[2] / safe),
+    ]
+    # symmetric branch (θ > π/2): aaᵀ = (S − cI)/(1 − c), take the largest diagonal column
+    k = maximum(1 - c, _TINY)
+    m = [[((r[i][j] + r[j][i]) / 2 - (c if i == j else 0)) / k for j in range(3)] for i in range(3)]
+    cols = [[m[i][j] / sqrt(maximum(m[j][j], _TINY)) for i in range(3)] for j in range(3)]
+    first = greater_equal(m[0][0], m[1][1]) * greater_equal(m[0][0], m[2][2])
+    second = greater_equal(m[1][1], m[2][2])
+    sym = [if_else(first, cols[0][i], if_else(second, cols[1][i], cols[2][i])) for i in range(3)]
+    flip = if_else(less(sym[0] * v[0] + sym[1] * v[1] + sym[2] * v[2], 0), -1.0, 1.0)
+    use_skew = greater_equal(c, 0)
+    axis = vector([if_else(use_skew, skew[i], flip * sym[i]) for i in range(3)])
+    return axis, angle
+
+
+def quaternion_from_matrix(T: Any) -> Any:
+    """The unit quaternion (x, y, z, w) of the rotation part of T, with w ≥ 0.
+
+    Shepperd's method: the branch of the largest of (trace, R00, R11, R22) keeps every
+    square root away from zero.
+    """
+    r = [[_el(T, i, j) for j in range(3)] for i in range(3)]
+    tr = r[0][0] + r[1][1] + r[2][2]
+
+    def branch(d: Any) -> tuple[Any, Any]:
+        s = sqrt(maximum(d, _TINY)) * 2  # s = 4·q_k; the max guards the branches not taken
+        return s, 1 / s
+
+    s_w, i_w = branch(1 + tr)
+    q_w = [(r[2][1] - r[1][2]) * i_w, (r[0][2] - r[2][0]) * i_w, (r[1][0] - r[0][1]) * i_w, s_w / 4]
+    s_x, i_x = branch(1 + r[0][0] - r[1][1] - r[2][2])
+    q_x = [s_x / 4, (r[0][1] + r[1][0]) * i_x, (r[0][2] + r[2][0]) * i_x, (r[2][1] - r[1][2]) * i_x]
+    s_y, i_y = branch(1 - r[0][0] + r[1][1] - r[2][2])
+    q_y = [(r[0][1] + r[1][0]) * i_y, s_y / 4, (r[1][2] + r[2][1]) * i_y, (r[0][2] - r[2][0]) * i_y]
+    s_z, i_z = branch(1 - r[0][0] - r[1][1] + r[2][2])
+    q_z = [(r[0][2] + r[2][0]) * i_z, (r[1][2] + r[2][1]) * i_z, s_z / 4, (r[1][0] - r[0][1]) * i_z]
+    d = [tr, r[0][0], r[1][1], r[2][2]]
+    use_w = greater_equal(d[0], d[1]) * greater_equal(d[0], d[2]) * greater_equal(d[0], d[3])
+    use_x = greater_equal(d[1], d[2]) * greater_equal(d[1], d[3])
+    use_y = greater_equal(d[2], d[3])
+    q = [
+        if_else(use_w, q_w[i], if_else(use_x, q_x[i], if_else(use_y, q_y[i], q_z[i])))
+        for i in range(4)
+    ]
+    flip = if_else(less(q[3], 0), -1.0, 1.0)
+    return vector([qi * flip for qi in q])
+
+
+def rpy_from_matrix(T: Any) -> Any:
+    """(roll, pitch, yaw) with T's rotation = Rz(yaw)·Ry(pitch)·Rx(roll), pitch in [−π/2, π/2].
+
+    At gimbal lock (|pitch| = π/2) yaw is 0 and roll carries the whole rotation about z.
+    """
+    r = [[_el(T, i, j) for j in range(3)] for i in range(3)]
+    cp = sqrt(r[0][0] * r[0][0] + r[1][0] * r[1][0])
+    pitch = atan2(-r[2][0], cp)
+    lock = less(cp, 1e-9)
+    yaw = if_else(lock, 0.0, atan2(r[1][0], r[0][0]))
+    roll = if_else(lock, atan2(-r[1][2], r[1][1]), atan2(r[2][1], r[2][2]))
+    return vector([roll, pitch, yaw])
