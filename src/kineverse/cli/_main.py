@@ -15,8 +15,10 @@ def _demo_diffdrive(args: argparse.Namespace) -> int:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        print("kineverse demo diffdrive needs matplotlib: pip install 'kineverse[plot]'",
-              file=sys.stderr)
+        print(
+            "kineverse demo diffdrive needs matplotlib: pip install 'kineverse[plot]'",
+            file=sys.stderr,
+        )
         return 2
     from ..demos import diffdrive
 
@@ -30,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="kineverse",
         description="Kineverse: articulation models as math (symbolic kinematics, "
-                    "augmented gradients, constraints).",
+        "augmented gradients, constraints).",
     )
     parser.add_argument("--version", action="version", version=f"kineverse {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -43,12 +45,14 @@ def build_parser() -> argparse.ArgumentParser:
         "diffdrive",
         help="Fig. 4.11: a differential-drive base under six constant wheel commands",
         description="Integrate a differential-drive base (r = 0.05 m, L = 0.4 m) along the "
-                    "tangent of its pose for six constant wheel commands and plot the paths.",
+        "tangent of its pose for six constant wheel commands and plot the paths.",
     )
-    dd.add_argument("--out", default="diffdrive.png", help="PNG file to write "
-                    "(default: %(default)s)")
-    dd.add_argument("--steps", type=int, default=100, help="steps per command "
-                    "(default: %(default)s)")
+    dd.add_argument(
+        "--out", default="diffdrive.png", help="PNG file to write (default: %(default)s)"
+    )
+    dd.add_argument(
+        "--steps", type=int, default=100, help="steps per command (default: %(default)s)"
+    )
     dd.add_argument("--dt", type=float, default=0.1, help="time step in s (default: %(default)s)")
     dd.set_defaults(run=_demo_diffdrive)
     return parser

@@ -21,7 +21,12 @@ WHEEL_RADIUS = 0.05
 WHEEL_SEPARATION = 0.4
 #: The six (ω_l, ω_r) commands of Fig. 4.11 [rad/s].
 COMMANDS: tuple[tuple[float, float], ...] = (
-    (-0.8, -0.8), (-1.0, 0.0), (0.0, -1.0), (0.8, 0.8), (1.0, 0.0), (0.0, 1.0),
+    (-0.8, -0.8),
+    (-1.0, 0.0),
+    (0.0, -1.0),
+    (0.8, 0.8),
+    (1.0, 0.0),
+    (0.0, 1.0),
 )
 
 
@@ -42,8 +47,9 @@ class DiffDriveBase:
         return km.translation(self.x, self.y, 0) @ km.rotation_z(self.theta)
 
 
-def diff_drive_base(name: str = "base", *, radius: float = WHEEL_RADIUS,
-                    separation: float = WHEEL_SEPARATION) -> DiffDriveBase:
+def diff_drive_base(
+    name: str = "base", *, radius: float = WHEEL_RADIUS, separation: float = WHEEL_SEPARATION
+) -> DiffDriveBase:
     """Build the base pose with wheel-velocity extra entries in its gradients."""
     x, y, th = (km.Position(f"{name}/{n}") for n in ("x", "y", "theta"))
     wl, wr = km.Velocity(f"{name}/wheel_left"), km.Velocity(f"{name}/wheel_right")
@@ -58,9 +64,14 @@ def diff_drive_base(name: str = "base", *, radius: float = WHEEL_RADIUS,
     )
 
 
-def simulate(commands: Sequence[tuple[float, float]] = COMMANDS, *, steps: int = 100,
-             dt: float = 0.1, radius: float = WHEEL_RADIUS,
-             separation: float = WHEEL_SEPARATION) -> np.ndarray:
+def simulate(
+    commands: Sequence[tuple[float, float]] = COMMANDS,
+    *,
+    steps: int = 100,
+    dt: float = 0.1,
+    radius: float = WHEEL_RADIUS,
+    separation: float = WHEEL_SEPARATION,
+) -> np.ndarray:
     """Integrate the base pose along its tangent for each constant wheel command.
 
     Returns:
@@ -68,8 +79,7 @@ def simulate(commands: Sequence[tuple[float, float]] = COMMANDS, *, steps: int =
     """
     base = diff_drive_base(radius=radius, separation=separation)
     tangent = km.vstack([km.tangent(e) for e in (base.x, base.y, base.theta)])
-    args = [*base.state, *(s.derivative() for s in base.state), base.wheel_left,
-            base.wheel_right]
+    args = [*base.state, *(s.derivative() for s in base.state), base.wheel_left, base.wheel_right]
     rate = km.compile(tangent, args)
     out = np.zeros((len(commands), steps + 1, 3))
     for i, (wl, wr) in enumerate(commands):
@@ -102,8 +112,12 @@ def plot(trajectories: np.ndarray, commands: Sequence[tuple[float, float]], out:
     for traj, (wl, wr) in zip(trajectories, commands, strict=True):
         (line,) = ax.plot(traj[:, 0], traj[:, 1], label=f"ω_l={wl:+.1f}, ω_r={wr:+.1f} rad/s")
         x, y, th = traj[-1]
-        ax.annotate("", xy=(x + 0.04 * np.cos(th), y + 0.04 * np.sin(th)), xytext=(x, y),
-                    arrowprops={"arrowstyle": "->", "color": line.get_color()})
+        ax.annotate(
+            "",
+            xy=(x + 0.04 * np.cos(th), y + 0.04 * np.sin(th)),
+            xytext=(x, y),
+            arrowprops={"arrowstyle": "->", "color": line.get_color()},
+        )
     ax.plot([0], [0], "ko", label="start (heading +x)")
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
@@ -124,6 +138,8 @@ def main(out: str | Path = "diffdrive.png", *, steps: int = 100, dt: float = 0.1
     path = plot(trajectories, COMMANDS, Path(out))
     return {
         "figure": str(path),
-        "final_poses": {f"{wl:+.1f},{wr:+.1f}": [round(float(v), 6) for v in traj[-1]]
-                        for (wl, wr), traj in zip(COMMANDS, trajectories, strict=True)},
+        "final_poses": {
+            f"{wl:+.1f},{wr:+.1f}": [round(float(v), 6) for v in traj[-1]]
+            for (wl, wr), traj in zip(COMMANDS, trajectories, strict=True)
+        },
     }

@@ -345,9 +345,14 @@ class Expr:
 
         return subs(self, assignment)
 
-    def is_identical(self, other: Expr, depth: int = 1_000_000) -> bool:
-        """Structural identity of the values (same graph up to ``depth`` levels)."""
-        return bool(ca.is_equal(self.value_sx, as_expr(other).value_sx, depth))
+    def is_identical(self, other: ExprLike) -> bool:
+        """Structural identity: the same graph, constants and custom gradient entries.
+
+        Linear in the size of the (shared) graph, unlike a tree comparison.
+        """
+        from ._serialize import to_json
+
+        return to_json(self) == to_json(as_expr(other))
 
 
 def _column(value: Any) -> Any:

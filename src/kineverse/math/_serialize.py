@@ -277,6 +277,8 @@ def from_json(doc: Mapping[str, Any]) -> Any:
 
     if "root" not in doc:
         raise SerializationError("document: missing field 'root'")
+    for k in range(len(raw_customs)):  # validate every record, referenced or not
+        custom(k)
     return tree(doc["root"], "root")
 
 

@@ -1,0 +1,57 @@
+import importlib
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+import kineverse
+import kineverse.math as km
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("module", [kineverse, km, kineverse.errors])
+def test_every_exported_name_exists(module):
+    for name in module.__all__:
+        assert getattr(module, name) is not None, name
+
+
+def test_math_layer_imports_without_higher_layers_or_plotting():
+    code = (
+        "import sys, kineverse.math; "
+        "bad = [m for m in ('matplotlib', 'coal', 'zenoh', 'viser', 'daqp', "
+        "'kineverse.model', 'kineverse.cli', 'kineverse.demos') if m in sys.modules]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_math_sources_import_no_higher_layer():
+    for path in (ROOT / "src" / "kineverse" / "math").glob("*.py"):
+        text = path.read_text()
+        assert not re.search(
+            r"from \.\.(model|kinematics|geometry|motion|network|cli|demos)", text
+        ), path
+
+
+def python_blocks(path):
+    return re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.S)
+
+
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
+def test_documentation_examples_run(doc, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for i, block in enumerate(python_blocks(doc)):
+        namespace = {"__name__": f"doc_example_{i}"}
+        exec(compile(block, f"{doc.name}[{i}]", "exec"), namespace)
+
+
+def test_py_typed_marker_is_shipped():
+    spec = importlib.util.find_spec("kineverse")
+    assert (pathlib.Path(spec.origin).parent / "py.typed").exists()
