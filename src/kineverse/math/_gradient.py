@@ -186,9 +186,10 @@ def augment(
 def subs(e: ExprLike, assignment: Mapping[Symbol, ExprLike]) -> Expr:
     """Substitute values (numbers or expressions) for symbols; a partial assignment is fine.
 
-    Substitution reaches into custom gradient entries too: ∇(e[x := v]) is computed from
-    the substituted value and the substituted custom entries, so a fully grounded
-    expression is a constant.
+    Substitution reaches into custom gradient entries too. The default entries of the
+    result are the true derivatives of the substituted value (an assigned symbol has none
+    left); custom entries are kept, with the assignment substituted into them, because they
+    describe how the value moves, not what it is.
     """
     e = as_expr(e)
     if not assignment:

@@ -1,28 +1,9 @@
 """Language-neutral JSON form of expressions (format ``kineverse.expr``, version 1).
 
-A document holds a *node table* in which every shared sub-expression appears once, so a
-deep kinematic chain serializes to a size linear in its depth::
-
-    {"format": "kineverse.expr", "version": 1,
-     "nodes":   [["sym", "a__position"], ["const", 2.0], ["sin", 0], ["mul", 2, 1], ...],
-     "exprs":   [{"shape": [1, 1], "data": [3]}, ...],
-     "customs": [{"value": 0, "base": 1, "entries": [["w__velocity", 2]]}, ...],
-     "root":    0}
-
-* ``nodes[i]`` is ``[op, arg...]``: ``["sym", name]`` a typed symbol (``<dof>__<order>``),
-  ``["const", x]`` a number (``"inf"``, ``"-inf"``, ``"nan"`` as strings),
-  ``["custom", k]`` the placeholder of custom node ``k``, or an operation whose arguments
-  are indices of earlier nodes. Operations: unary ``neg exp log sqrt sq twice sin cos tan
-  asin acos atan floor ceil fabs sign not erf inv sinh cosh tanh asinh acosh atanh erfinv
-  log1p expm1`` (``sq``: x², ``twice``: 2x, ``inv``: 1/x); binary ``add sub mul div pow
-  constpow lt le eq ne and or if_else_zero fmin fmax atan2 copysign fmod hypot remainder``
-  (``if_else_zero(c, x)``: x if c ≠ 0 else 0).
-* ``exprs[j]`` is a matrix: its shape and its elements' node indices in row-major order.
-* ``customs[k]`` is a custom gradient node: its value, the base of its gradient (null:
-  the value) and its gradient entries, all as indices into ``exprs`` (see
-  :func:`kineverse.math.augment`).
-* ``root`` mirrors the serialized structure: an index into ``exprs``, a list of roots or
-  an object of roots.
+The format is specified in ``docs/serialization.md``: a node table in which every shared
+sub-expression appears once (``["sin", 3]``, ``["add", 4, 5]``, ``["sym", "a__position"]``,
+``["const", 2.0]``, ``["custom", k]``), matrices as row-major lists of node indices, custom
+gradient nodes as records of expression indices, and a root mirroring the structure.
 """
 
 from __future__ import annotations
