@@ -133,8 +133,9 @@ class CompiledFunction:
             )
         else:
             buffer, self._run = self._function.buffer()
-            buffer.set_arg(0, memoryview(self._in))
-            buffer.set_res(0, memoryview(self._out))
+            # CasADi's stubs list (pointer, size); at run time one buffer object is passed
+            buffer.set_arg(0, memoryview(self._in))  # type: ignore[call-arg,arg-type]
+            buffer.set_res(0, memoryview(self._out))  # type: ignore[call-arg,arg-type]
             self._buffer = buffer
             self._maps: dict[int, tuple[Any, Any]] = {}
 
@@ -147,8 +148,8 @@ class CompiledFunction:
         while done < n:
             size = _CHUNK if n - done >= _CHUNK else n - done
             buf, ev = self._map(size)
-            buf.set_arg(0, memoryview(xs[done : done + size]))
-            buf.set_res(0, memoryview(out[done : done + size]))
+            buf.set_arg(0, memoryview(xs[done : done + size]))  # type: ignore[arg-type]
+            buf.set_res(0, memoryview(out[done : done + size]))  # type: ignore[arg-type]
             ev()
             done += size
 
@@ -333,7 +334,7 @@ def _build_library(function: ca.Function) -> Path | None:
         "n_out": function.nnz_out(0),
     }
     flags = ["-O2", "-shared", "-fPIC"]
-    digest = hashlib.sha256((source + " ".join(flags) + ca.__version__).encode()).hexdigest()
+    digest = hashlib.sha256((source + " ".join(flags) + ca.CasadiMeta.version()).encode()).hexdigest()
     target_dir = cache_dir()
     target = target_dir / f"kv_{digest[:32]}.so"
     if target.exists():

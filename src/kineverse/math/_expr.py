@@ -197,7 +197,7 @@ class Expr:
         return self._cached("value", self._resolve)
 
     def _resolve(self) -> ca.SX:
-        nodes = list(self.nodes.values())
+        nodes = list((self.nodes or {}).values())
         return ca.substitute(
             self.sx,
             ca.vertcat(*[n.placeholder for n in nodes]),

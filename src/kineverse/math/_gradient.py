@@ -160,8 +160,8 @@ def augment(
     base = None if gradient_of is None else as_expr(gradient_of)
     if base is not None and base.shape != value.shape:
         raise ShapeError(f"gradient_of has shape {base.shape}, the value {value.shape}")
-    entries = {k: as_expr(v) for k, v in (entries or {}).items()}
-    for key, entry in entries.items():
+    custom = {k: as_expr(v) for k, v in (entries or {}).items()}
+    for key, entry in custom.items():
         if not isinstance(key, Symbol):
             raise SymbolError(f"gradient keys must be typed symbols, got {key!r}")
         if entry.shape not in ((1, 1), value.shape):
@@ -175,7 +175,7 @@ def augment(
             node = CustomNode(
                 value[i, j],
                 None if base is None else base[i, j],
-                {k: (v if v.shape == (1, 1) else v[i, j]) for k, v in entries.items()},
+                {k: (v if v.shape == (1, 1) else v[i, j]) for k, v in custom.items()},
             )
             nodes[node.key] = node
             row.append(node.placeholder)
