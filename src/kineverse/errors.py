@@ -10,7 +10,10 @@ from __future__ import annotations
 __all__ = [
     "CompileError",
     "ExpressionError",
+    "HistoryError",
     "KineverseError",
+    "OperationError",
+    "PathError",
     "SerializationError",
     "ShapeError",
     "SymbolError",
@@ -48,3 +51,35 @@ class CompileError(KineverseError):
 
 class SerializationError(KineverseError, ValueError):
     """A serialized document is malformed; the message says where and what is wrong."""
+
+
+class PathError(KineverseError, KeyError):
+    """A path is malformed, or names nothing in the data tree (or a container that cannot
+    hold the member asked for)."""
+
+    def __init__(self, message: str, *, path: object = None) -> None:
+        super().__init__(message)
+        #: The path at fault.
+        self.path = path
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+class OperationError(KineverseError, ValueError):
+    """An operation is malformed or failed when it ran; names the operation type and tag."""
+
+
+class HistoryError(KineverseError):
+    """A change of the operation history was rejected; the model is unchanged.
+
+    Attributes name what was at fault where known: the ``tag`` of the operation, the
+    ``path`` it could not read or write, and the ``cause`` exception.
+    """
+
+    def __init__(self, message: str, *, tag: str | None = None, path: object = None,
+                 cause: BaseException | None = None) -> None:
+        super().__init__(message)
+        self.tag = tag
+        self.path = path
+        self.cause = cause

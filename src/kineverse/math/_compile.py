@@ -334,7 +334,8 @@ def _build_library(function: ca.Function) -> Path | None:
         "n_out": function.nnz_out(0),
     }
     flags = ["-O2", "-shared", "-fPIC"]
-    digest = hashlib.sha256((source + " ".join(flags) + ca.CasadiMeta.version()).encode()).hexdigest()
+    key = source + " ".join(flags) + ca.CasadiMeta.version()
+    digest = hashlib.sha256(key.encode()).hexdigest()
     target_dir = cache_dir()
     target = target_dir / f"kv_{digest[:32]}.so"
     if target.exists():

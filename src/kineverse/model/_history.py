@@ -1,0 +1,308 @@
+"""The operation history and its incremental rebuild.
+
+The model is the result of applying the tagged operation sequence to the empty tree. The
+history keeps, for each position, the tree after that operation (a persistent tree, so
+consecutive versions share everything they do not change) and, for each operation, the
+values it read and wrote when it last ran.
+
+A change rebuilds from the first position it touches. Each later operation is **re-run**
+only if a value it reads differs (by identity; unchanged subtrees keep their identity)
+from what it read last time; otherwise its recorded writes are **re-applied** to the new
+state, which costs a few dictionary copies and never calls the operation. Hence the
+invariant — the model equals a replay of the current sequence from the empty model, each
+operation reading the state at its own position — holds by construction, while only the
+operations that depend on the change, transitively, are executed.
+
+A change is computed on copies and committed only if every operation succeeds, so a
+rejected change leaves the history exactly as it was.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import HistoryError, KineverseError, OperationError, PathError
+from ._events import OperationEvent
+from ._operation import Operation
+from ._path import Path
+from ._tree import MISSING, lookup, set_value
+
+__all__ = [
+    "Append",
+    "Change",
+    "ChangeStats",
+    "Delete",
+    "History",
+    "InsertAfter",
+    "InsertBefore",
+    "Replace",
+]
+
+
+@dataclass(frozen=True)
+class Append:
+    """Append ``op`` under a new ``tag``."""
+
+    tag: str
+    op: Operation
+
+
+@dataclass(frozen=True)
+class InsertBefore:
+    """Insert ``op`` under a new ``tag`` right before the operation tagged ``ref``."""
+
+    ref: str
+    tag: str
+    op: Operation
+
+
+@dataclass(frozen=True)
+class InsertAfter:
+    """Insert ``op`` under a new ``tag`` right after the operation tagged ``ref``."""
+
+    ref: str
+    tag: str
+    op: Operation
+
+
+@dataclass(frozen=True)
+class Replace:
+    """Replace the operation of ``tag`` by ``op`` (at the same position)."""
+
+    tag: str
+    op: Operation
+
+
+@dataclass(frozen=True)
+class Delete:
+    """Remove the operation tagged ``tag``."""
+
+    tag: str
+
+
+Change = Append | InsertBefore | InsertAfter | Replace | Delete
+
+
+@dataclass(frozen=True)
+class ChangeStats:
+    """What the last accepted change cost."""
+
+    rerun: int  #: operations executed
+    reused: int  #: operations whose recorded result was re-applied without running
+    rerun_tags: tuple[str, ...]  #: tags of the executed operations, in order
+    start: int  #: first position rebuilt
+
+
+@dataclass
+class _Entry:
+    tag: str
+    op: Operation
+    inputs: tuple[Any, ...]
+    outputs: dict[Path, Any]
+
+
+_SIMPLE = (int, float, str, bool, type(None))
+_EMPTY: dict[str, Any] = {}  # the empty model; never mutated (writes copy)
+
+
+def _same(a: Any, b: Any) -> bool:
+    return a is b or (type(a) is type(b) and type(a) in _SIMPLE and a == b)
+
+
+def _check_tag(tag: Any) -> str:
+    if not isinstance(tag, str) or not tag:
+        raise HistoryError(f"tags must be non-empty strings, got {tag!r}", tag=tag)
+    return tag
+
+
+def plan(sequence: Sequence[tuple[str, Operation]], changes: Iterable[Change]
+         ) -> list[tuple[str, Operation]]:
+    """The sequence after ``changes`` (applied in order); validates tags and references."""
+    seq = list(sequence)
+    tags = {t for t, _ in seq}
+
+    def position(tag: str, role: str) -> int:
+        if tag not in tags:
+            raise HistoryError(f"{role}: unknown tag {tag!r}", tag=tag)
+        return next(i for i, (t, _) in enumerate(seq) if t == tag)
+
+    def new(tag: str, op: Any, role: str) -> None:
+        _check_tag(tag)
+        if tag in tags:
+            raise HistoryError(f"{role}: duplicate tag {tag!r}", tag=tag)
+        if not isinstance(op, Operation):
+            raise HistoryError(f"{role} {tag!r}: {op!r} is not an Operation", tag=tag)
+
+    for change in changes:
+        if isinstance(change, Append):
+            new(change.tag, change.op, "append")
+            seq.append((change.tag, change.op))
+        elif isinstance(change, (InsertBefore, InsertAfter)):
+            role = "insert before" if isinstance(change, InsertBefore) else "insert after"
+            at = position(change.ref, f"{role} {change.ref!r}")
+            new(change.tag, change.op, role)
+            seq.insert(at if isinstance(change, InsertBefore) else at + 1, (change.tag, change.op))
+        elif isinstance(change, Replace):
+            at = position(change.tag, "replace")
+            if not isinstance(change.op, Operation):
+                raise HistoryError(f"replace {change.tag!r}: {change.op!r} is not an Operation",
+                                   tag=change.tag)
+            seq[at] = (change.tag, change.op)
+        elif isinstance(change, Delete):
+            seq.pop(position(change.tag, "remove"))
+        else:
+            raise HistoryError(f"unknown change {change!r}")
+        tags = {t for t, _ in seq}
+    return seq
+
+
+class History:
+    """The tagged operation sequence with per-position states (see the module docs)."""
+
+    def __init__(self) -> None:
+        self._entries: list[_Entry] = []
+        self._states: list[dict[str, Any]] = []
+        self.stats = ChangeStats(0, 0, (), 0)
+
+    @property
+    def state(self) -> dict[str, Any]:
+        """The current data tree (the state after the last operation)."""
+        return self._states[-1] if self._states else _EMPTY
+
+    @property
+    def sequence(self) -> list[tuple[str, Operation]]:
+        return [(e.tag, e.op) for e in self._entries]
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def change(self, changes: Iterable[Change]) -> tuple[set[Path], list[OperationEvent]]:
+        """Apply ``changes`` atomically; returns the changed paths and operation events.
+
+        Raises:
+            HistoryError: naming the tag, operation and path at fault; nothing changed.
+        """
+        old_seq = self.sequence
+        seq = plan(old_seq, changes)
+        old_entries, old_states = self._entries, self._states
+        k = 0
+        while (k < len(seq) and k < len(old_entries) and seq[k][0] == old_entries[k].tag
+               and seq[k][1] is old_entries[k].op):
+            k += 1
+        records = {e.tag: e for e in old_entries[k:]}
+        entries, states = old_entries[:k], old_states[:k]
+        state = states[-1] if states else _EMPTY
+        rerun: list[str] = []
+        for tag, op in seq[k:]:
+            entry = self._reuse(records.get(tag), op, state)
+            if entry is None:
+                entry = self._run(tag, op, state)
+                rerun.append(tag)
+            state = self._apply(entry, state)
+            entries.append(entry)
+            states.append(state)
+        old_final = old_states[-1] if old_states else _EMPTY
+        self._entries, self._states = entries, states
+        self.stats = ChangeStats(len(rerun), len(seq) - k - len(rerun), tuple(rerun), k)
+        candidates = {p for e in old_entries[k:] for p in e.op.writes()}
+        candidates.update(p for e in entries[k:] for p in e.op.writes())
+        changed = {p for p in candidates
+                   if not _same(lookup(old_final, p), lookup(self.state, p))}
+        return changed, _operation_events(old_seq, seq)
+
+    @staticmethod
+    def _reuse(record: _Entry | None, op: Operation, state: Any) -> _Entry | None:
+        if record is None or record.op is not op:
+            return None
+        reads = op.reads()
+        for path, old in zip(reads, record.inputs, strict=True):
+            if not _same(lookup(state, path), old):
+                return None
+        return record
+
+    @staticmethod
+    def _run(tag: str, op: Operation, state: Any) -> _Entry:
+        reads = op.reads()
+        values = []
+        for path in reads:
+            value = lookup(state, path)
+            if value is MISSING:
+                raise HistoryError(
+                    f"operation {tag!r} ({type(op).__name__}) reads {path}, which nothing "
+                    f"before it writes",
+                    tag=tag, path=path,
+                )
+            values.append(value)
+        try:
+            outputs = op.run(dict(zip(reads, values, strict=True)))
+        except KineverseError as exc:
+            raise HistoryError(f"operation {tag!r} ({type(op).__name__}) failed: {exc}",
+                               tag=tag, cause=exc) from exc
+        except Exception as exc:
+            raise HistoryError(
+                f"operation {tag!r} ({type(op).__name__}) raised {type(exc).__name__}: {exc}",
+                tag=tag, cause=exc,
+            ) from exc
+        if not isinstance(outputs, dict) or set(outputs) != set(op.writes()):
+            raise HistoryError(
+                f"operation {tag!r} ({type(op).__name__}) must write exactly "
+                f"{sorted(map(str, op.writes()))}, it returned "
+                f"{sorted(map(str, outputs)) if isinstance(outputs, dict) else outputs!r}",
+                tag=tag,
+            )
+        return _Entry(tag, op, tuple(values), outputs)
+
+    @staticmethod
+    def _apply(entry: _Entry, state: Any) -> Any:
+        def at(path: Path) -> Any:
+            return lookup(state, path)
+
+        try:
+            entry.op.check(at)
+        except OperationError as exc:
+            raise HistoryError(f"operation {entry.tag!r}: {exc}", tag=entry.tag,
+                               cause=exc) from exc
+        for path, value in entry.outputs.items():
+            try:
+                state = set_value(state, path, value)
+            except PathError as exc:
+                raise HistoryError(f"operation {entry.tag!r} ({type(entry.op).__name__}): {exc}",
+                                   tag=entry.tag, path=path, cause=exc) from exc
+        return state
+
+
+def _operation_events(old: Sequence[tuple[str, Operation]],
+                      new: Sequence[tuple[str, Operation]]) -> list[OperationEvent]:
+    before, after = dict(old), dict(new)
+    events = [OperationEvent("removed", t) for t in before if t not in after]
+    for tag, op in after.items():
+        if tag not in before:
+            events.append(OperationEvent("added", tag))
+        elif before[tag] is not op:
+            events.append(OperationEvent("replaced", tag))
+    return events
+
+
+def dependencies(sequence: Sequence[tuple[str, Operation]], paths: Iterable[Path]
+                 ) -> list[str]:
+    """Tags of the operations that the values at ``paths`` depend on, in sequence order.
+
+    Walks backwards: an operation is needed if it writes a path overlapping a needed one;
+    then what it reads and the parents of what it writes are needed too.
+    """
+    needed: set[Path] = set(paths)
+    keep: list[str] = []
+
+    def overlaps(path: Path) -> bool:
+        return any(path.overlaps(n) for n in needed)
+
+    for tag, op in reversed(sequence):
+        writes = op.writes()
+        if any(overlaps(w) for w in writes):
+            keep.append(tag)
+            needed.update(op.reads())
+            needed.update(w.parent for w in writes if len(w) > 1)
+    return keep[::-1]
+

@@ -1,0 +1,166 @@
+"""The persistent data tree: values at paths, with members of stored objects as sub-paths.
+
+Containers are dicts (members: their string keys), lists and tuples (members: decimal
+indices) and dataclass instances (members: their fields); every other value is a leaf.
+Writing never mutates: it copies the containers along the path (copy-on-write), so an
+earlier version of the tree stays valid and unchanged subtrees keep their identity — the
+history uses both to find what an operation's change really touched.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+from typing import Any
+
+from ..errors import PathError
+from ._path import Path, is_part
+
+__all__ = ["MISSING", "children", "get", "iter_paths", "lookup", "remove", "set_value"]
+
+
+class _Missing:
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return "MISSING"
+
+    def __bool__(self) -> bool:
+        return False
+
+
+#: Sentinel for "no value at this path".
+MISSING: Any = _Missing()
+
+
+def _member(container: Any, part: str) -> Any:
+    if isinstance(container, dict):
+        return container.get(part, MISSING)
+    if isinstance(container, (list, tuple)):
+        if part.isdigit() and int(part) < len(container):
+            return container[int(part)]
+        return MISSING
+    if dataclasses.is_dataclass(container) and not isinstance(container, type):
+        if part in {f.name for f in dataclasses.fields(container)}:
+            return getattr(container, part)
+    return MISSING
+
+
+def lookup(root: Any, path: Path, default: Any = MISSING) -> Any:
+    """The value at ``path``, or ``default`` if nothing is there."""
+    value = root
+    for part in path:
+        value = _member(value, part)
+        if value is MISSING:
+            return default
+    return value
+
+
+def get(root: Any, path: Path) -> Any:
+    """The value at ``path``.
+
+    Raises:
+        PathError: naming the first part of the path that does not exist.
+    """
+    value = root
+    for i, part in enumerate(path):
+        value = _member(value, part)
+        if value is MISSING:
+            raise PathError(f"nothing at {Path(path[: i + 1])}", path=path)
+    return value
+
+
+def _with_member(container: Any, part: str, value: Any, where: Path) -> Any:
+    if isinstance(container, dict):
+        new = dict(container)
+        if value is MISSING:
+            if part not in new:
+                raise PathError(f"cannot remove {where}: nothing there", path=where)
+            del new[part]
+        else:
+            new[part] = value
+        return new
+    if isinstance(container, (list, tuple)):
+        if not (part.isdigit() and int(part) < len(container)):
+            raise PathError(
+                f"{where}: index {part} is out of range for a sequence of {len(container)}",
+                path=where,
+            )
+        if value is MISSING:
+            raise PathError(f"cannot remove item {where} of a sequence; set the sequence",
+                            path=where)
+        items = list(container)
+        items[int(part)] = value
+        return items if isinstance(container, list) else type(container)(items)
+    if dataclasses.is_dataclass(container) and not isinstance(container, type):
+        names = [f.name for f in dataclasses.fields(container)]
+        if part not in names:
+            raise PathError(
+                f"{where}: {type(container).__name__} has no member {part!r}; members: "
+                f"{', '.join(names)}",
+                path=where,
+            )
+        if value is MISSING:
+            raise PathError(f"cannot remove field {where}; set it instead", path=where)
+        return dataclasses.replace(container, **{part: value})
+    raise PathError(
+        f"{where.parent or '<root>'} holds a {type(container).__name__}, which has no members",
+        path=where,
+    )
+
+
+def set_value(root: Any, path: Path, value: Any) -> Any:
+    """A new root with ``value`` at ``path`` (``MISSING`` removes it); ``root`` is untouched.
+
+    The parent of ``path`` must exist.
+
+    Raises:
+        PathError: if the parent is missing or cannot hold the member.
+    """
+    if not path:
+        raise PathError("cannot replace the root of the data tree", path=path)
+    chain = [root]
+    for i, part in enumerate(path[:-1]):
+        nxt = _member(chain[-1], part)
+        if nxt is MISSING:
+            raise PathError(
+                f"cannot write {path}: its parent {Path(path[: i + 1])} does not exist",
+                path=path,
+            )
+        chain.append(nxt)
+    new = value
+    for i in range(len(path) - 1, -1, -1):
+        new = _with_member(chain[i], path[i], new, Path(path[: i + 1]))
+    return new
+
+
+def remove(root: Any, path: Path) -> Any:
+    """A new root without the value at ``path``."""
+    return set_value(root, path, MISSING)
+
+
+def children(value: Any) -> Iterator[tuple[str, Any]]:
+    """The addressable members of a container as (part, value) pairs; none for a leaf."""
+    if isinstance(value, dict):
+        # keys that cannot be path parts (non-strings, '$', '/' ...) are stored, not addressed
+        yield from ((k, v) for k, v in value.items() if is_part(k))
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            yield str(i), item
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for f in dataclasses.fields(value):
+            yield f.name, getattr(value, f.name)
+
+
+def iter_paths(root: Any, prefix: Path, depth: int | None = None) -> Iterator[Path]:
+    """Paths strictly below ``prefix`` down to ``depth`` levels (None: all), in pre-order."""
+
+    def walk(path: Path, value: Any, level: int) -> Iterator[Path]:
+        if depth is not None and level >= depth:
+            return
+        for part, child in children(value):
+            below = path / part
+            yield below
+            yield from walk(below, child, level + 1)
+
+    yield from walk(prefix, get(root, prefix), 0)
