@@ -161,8 +161,9 @@ def main() -> None:
     t_dd, (_, dd_poses, _) = timed(lambda: build_kineverse(n, base.pose), repeat=3)
     wheels = [base.wheel_left, base.wheel_right]
     t_grad, dd_jac = timed(
-        lambda: km.jacobian(km.position_of(dd_poses[-1])[:3], [*wheels, *[q.derivative()
-                                                                         for q in qs]]),
+        lambda: km.jacobian(
+            km.position_of(dd_poses[-1])[:3], [*wheels, *[q.derivative() for q in qs]]
+        ),
         repeat=3,
     )
     t_plain_grad, _ = timed(

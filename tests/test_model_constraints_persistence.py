@@ -33,11 +33,15 @@ def model():
 
 
 def test_constraints_are_indexed_by_every_symbol_they_mention(model):
-    assert set(model.constraints) == {Path(f"arm/limits/{n}") for n in
-                                      ("position", "tight", "velocity", "coupled")}
+    assert set(model.constraints) == {
+        Path(f"arm/limits/{n}") for n in ("position", "tight", "velocity", "coupled")
+    }
     assert set(model.constraints_affecting([other])) == {Path("arm/limits/coupled")}
     assert set(model.constraints_affecting([q])) == {
-        Path("arm/limits/position"), Path("arm/limits/tight"), Path("arm/limits/coupled")}
+        Path("arm/limits/position"),
+        Path("arm/limits/tight"),
+        Path("arm/limits/coupled"),
+    }
     lower_bound_symbol = Constraint(other, 1.0, 2.0)
     assert lower_bound_symbol.symbols == {other}
 
@@ -126,10 +130,14 @@ def test_unregistered_types_do_not_serialize_or_load():
         (lambda d: d.update(version=9), "version 9"),
         (lambda d: d.update(operations={}), "must be a list"),
         (lambda d: d["operations"].append({"tag": "x"}), "needs 'tag', 'type' and 'params'"),
-        (lambda d: d["operations"].append({"tag": "x", "type": "Set", "params": {"p": 1}}),
-         r"operations\[1\] \(Set\)"),
-        (lambda d: d["operations"][0]["params"].update(value={"$type": "Nope", "fields": {}}),
-         "unknown data type 'Nope'"),
+        (
+            lambda d: d["operations"].append({"tag": "x", "type": "Set", "params": {"p": 1}}),
+            r"operations\[1\] \(Set\)",
+        ),
+        (
+            lambda d: d["operations"][0]["params"].update(value={"$type": "Nope", "fields": {}}),
+            "unknown data type 'Nope'",
+        ),
     ],
 )
 def test_malformed_model_documents_are_rejected(mutate, match):

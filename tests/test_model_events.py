@@ -8,8 +8,10 @@ from kineverse.model import Model, Path, Remove, Set, SetConstraint
 def model():
     m = Model()
     with m.batch():
-        m.append("robot", Set("robot", {"links": {"base": {"pose": 1}, "arm": {"pose": 2}},
-                                        "joints": {}}))
+        m.append(
+            "robot",
+            Set("robot", {"links": {"base": {"pose": 1}, "arm": {"pose": 2}}, "joints": {}}),
+        )
     m.dispatch_events()
     return m
 
@@ -115,8 +117,10 @@ def test_operation_callbacks_match_tag_patterns():
     m.append("create world", Set("world", 1))
     m.replace("create robot/base", Set("base", 2))
     m.dispatch_events()
-    assert [(e.kind, e.tag) for e in events] == [("added", "create robot/base"),
-                                                 ("replaced", "create robot/base")]
+    assert [(e.kind, e.tag) for e in events] == [
+        ("added", "create robot/base"),
+        ("replaced", "create robot/base"),
+    ]
     m.remove("create robot/base")
     m.dispatch_events()
     assert [(e.kind, e.tag) for e in events][-1] == ("removed", "create robot/base")

@@ -151,8 +151,9 @@ def test_incrementality_three_independent_chains():
     changes = []
     for chain in "ABC":
         changes.append(Append(f"{chain}0", Set(f"{chain}", 0)))
-        changes += [Append(f"{chain}{i}", Apply(chain, "add", (ref(chain), 1)))
-                    for i in range(1, 100)]
+        changes += [
+            Append(f"{chain}{i}", Apply(chain, "add", (ref(chain), 1))) for i in range(1, 100)
+        ]
     m.change(changes)
     assert m["A"] == m["B"] == m["C"] == 99
     stats = m.insert_after("A0", "A-extra", Apply("A", "add", (ref("A"), 1000)))
@@ -237,8 +238,7 @@ def test_operations_work_on_expressions():
     m = Model()
     m.append("joint", Set("joint", {}))
     m.append("q", Set("joint/pos", q))
-    m.append("pose", Apply("joint/pose", "matmul", (km.translation(1, 0, 0),
-                                                     ref("joint/pos"))))
+    m.append("pose", Apply("joint/pose", "matmul", (km.translation(1, 0, 0), ref("joint/pos"))))
     m.replace("pose", Apply("joint/pose", "identity", (ref("joint/pos"),)))
     assert m["joint/pose"] is q
 

@@ -60,9 +60,13 @@ def test_writes_copy_on_write_and_keep_unchanged_subtrees():
 
 @pytest.mark.parametrize(
     "path,match",
-    [("missing/x", "parent missing does not exist"), ("robot/links/base/mass", "no member"),
-     ("robot/links/base/pose/x", "float, which has no members"), ("robot/seq/7", "out of range"),
-     ("", "root")],
+    [
+        ("missing/x", "parent missing does not exist"),
+        ("robot/links/base/mass", "no member"),
+        ("robot/links/base/pose/x", "float, which has no members"),
+        ("robot/seq/7", "out of range"),
+        ("", "root"),
+    ],
 )
 def test_bad_writes_name_the_path(path, match):
     root = {"robot": {"links": {"base": Link("base", 1.0)}, "seq": [0]}}
@@ -72,7 +76,12 @@ def test_bad_writes_name_the_path(path, match):
 
 def test_listing_paths_to_a_depth():
     root = {"a": {"b": {"c": 1}, "d": 2}, "e": 3}
-    assert list(iter_paths(root, Path())) == [Path("a"), Path("a/b"), Path("a/b/c"),
-                                              Path("a/d"), Path("e")]
+    assert list(iter_paths(root, Path())) == [
+        Path("a"),
+        Path("a/b"),
+        Path("a/b/c"),
+        Path("a/d"),
+        Path("e"),
+    ]
     assert list(iter_paths(root, Path(), depth=1)) == [Path("a"), Path("e")]
     assert list(iter_paths(root, Path("a"), depth=1)) == [Path("a/b"), Path("a/d")]

@@ -40,8 +40,12 @@ def change(draw, tags):
     if kind == "append" or not tags:
         return Append(new_tag, op)
     ref = draw(st.sampled_from(tags))
-    return {"before": InsertBefore(ref, new_tag, op), "after": InsertAfter(ref, new_tag, op),
-            "replace": Replace(ref, op), "remove": Delete(ref)}[kind]
+    return {
+        "before": InsertBefore(ref, new_tag, op),
+        "after": InsertAfter(ref, new_tag, op),
+        "replace": Replace(ref, op),
+        "remove": Delete(ref),
+    }[kind]
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -77,8 +77,14 @@ class HistoryError(KineverseError):
     ``path`` it could not read or write, and the ``cause`` exception.
     """
 
-    def __init__(self, message: str, *, tag: str | None = None, path: object = None,
-                 cause: BaseException | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        *,
+        tag: str | None = None,
+        path: object = None,
+        cause: BaseException | None = None,
+    ) -> None:
         super().__init__(message)
         self.tag = tag
         self.path = path

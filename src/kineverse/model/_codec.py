@@ -65,14 +65,22 @@ class Encoder:
         if isinstance(value, dict):
             if all(isinstance(k, str) and not k.startswith("$") for k in value):
                 return {k: self.encode(v, f"{where}/{k}") for k, v in value.items()}
-            return {"$dict": [[self.encode(k, where), self.encode(v, f"{where}/{k}")]
-                              for k, v in value.items()]}
+            return {
+                "$dict": [
+                    [self.encode(k, where), self.encode(v, f"{where}/{k}")]
+                    for k, v in value.items()
+                ]
+            }
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
             name = self.registry.name_of_type(type(value))
             if name is not None:
-                return {"$type": name,
-                        "fields": {f.name: self.encode(getattr(value, f.name), f"{where}/{f.name}")
-                                   for f in dataclasses.fields(value)}}
+                return {
+                    "$type": name,
+                    "fields": {
+                        f.name: self.encode(getattr(value, f.name), f"{where}/{f.name}")
+                        for f in dataclasses.fields(value)
+                    },
+                }
         raise SerializationError(
             f"{where}: cannot serialize a {type(value).__name__}; register its dataclass with "
             "Registry.add_type or store plain data"

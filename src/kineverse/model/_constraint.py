@@ -40,8 +40,9 @@ class Constraint:
     @property
     def symbols(self) -> frozenset[km.Symbol]:
         """The typed symbols of all three parts."""
-        return (km.free_symbols(self.lower) | km.free_symbols(self.upper)
-                | km.free_symbols(self.expr))
+        return (
+            km.free_symbols(self.lower) | km.free_symbols(self.upper) | km.free_symbols(self.expr)
+        )
 
     def __repr__(self) -> str:
         return f"Constraint({self.lower}, {self.upper}, {self.expr})"

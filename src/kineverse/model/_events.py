@@ -66,14 +66,16 @@ class Events:
             self._below.setdefault(prefix, set()).add(path)
         return handle
 
-    def on_constraints(self, symbols: Iterable[km.Symbol],
-                       callback: Callable[[frozenset[km.Symbol]], Any]) -> Handle:
+    def on_constraints(
+        self, symbols: Iterable[km.Symbol], callback: Callable[[frozenset[km.Symbol]], Any]
+    ) -> Handle:
         handle = Handle(self, "symbols", frozenset(symbols), callback)
         self._symbols.append(handle)
         return handle
 
-    def on_operations(self, pattern: str,
-                      callback: Callable[[list[OperationEvent]], Any]) -> Handle:
+    def on_operations(
+        self, pattern: str, callback: Callable[[list[OperationEvent]], Any]
+    ) -> Handle:
         handle = Handle(self, "operations", pattern, callback)
         self._operations.append(handle)
         return handle
@@ -97,8 +99,12 @@ class Events:
                 table.remove(handle)
 
     # -- queueing ---------------------------------------------------------------------------------
-    def queue(self, paths: Iterable[Path], symbols: Iterable[km.Symbol],
-              operations: Iterable[OperationEvent]) -> None:
+    def queue(
+        self,
+        paths: Iterable[Path],
+        symbols: Iterable[km.Symbol],
+        operations: Iterable[OperationEvent],
+    ) -> None:
         self._pending_paths.update(paths)
         self._pending_symbols.update(symbols)
         self._pending_ops.extend(operations)

@@ -99,6 +99,7 @@ class ChangeStats:
 class _Entry:
     tag: str
     op: Operation
+    reads: tuple[Path, ...]
     inputs: tuple[Any, ...]
     outputs: dict[Path, Any]
 
@@ -117,8 +118,9 @@ def _check_tag(tag: Any) -> str:
     return tag
 
 
-def plan(sequence: Sequence[tuple[str, Operation]], changes: Iterable[Change]
-         ) -> list[tuple[str, Operation]]:
+def plan(
+    sequence: Sequence[tuple[str, Operation]], changes: Iterable[Change]
+) -> list[tuple[str, Operation]]:
     """The sequence after ``changes`` (applied in order); validates tags and references."""
     seq = list(sequence)
     tags = {t for t, _ in seq}
@@ -147,8 +149,9 @@ def plan(sequence: Sequence[tuple[str, Operation]], changes: Iterable[Change]
         elif isinstance(change, Replace):
             at = position(change.tag, "replace")
             if not isinstance(change.op, Operation):
-                raise HistoryError(f"replace {change.tag!r}: {change.op!r} is not an Operation",
-                                   tag=change.tag)
+                raise HistoryError(
+                    f"replace {change.tag!r}: {change.op!r} is not an Operation", tag=change.tag
+                )
             seq[at] = (change.tag, change.op)
         elif isinstance(change, Delete):
             seq.pop(position(change.tag, "remove"))
@@ -188,8 +191,12 @@ class History:
         seq = plan(old_seq, changes)
         old_entries, old_states = self._entries, self._states
         k = 0
-        while (k < len(seq) and k < len(old_entries) and seq[k][0] == old_entries[k].tag
-               and seq[k][1] is old_entries[k].op):
+        while (
+            k < len(seq)
+            and k < len(old_entries)
+            and seq[k][0] == old_entries[k].tag
+            and seq[k][1] is old_entries[k].op
+        ):
             k += 1
         records = {e.tag: e for e in old_entries[k:]}
         entries, states = old_entries[:k], old_states[:k]
@@ -206,18 +213,16 @@ class History:
         old_final = old_states[-1] if old_states else _EMPTY
         self._entries, self._states = entries, states
         self.stats = ChangeStats(len(rerun), len(seq) - k - len(rerun), tuple(rerun), k)
-        candidates = {p for e in old_entries[k:] for p in e.op.writes()}
-        candidates.update(p for e in entries[k:] for p in e.op.writes())
-        changed = {p for p in candidates
-                   if not _same(lookup(old_final, p), lookup(self.state, p))}
+        candidates = {p for e in old_entries[k:] for p in e.outputs}
+        candidates.update(p for e in entries[k:] for p in e.outputs)
+        changed = {p for p in candidates if not _same(lookup(old_final, p), lookup(self.state, p))}
         return changed, _operation_events(old_seq, seq)
 
     @staticmethod
     def _reuse(record: _Entry | None, op: Operation, state: Any) -> _Entry | None:
         if record is None or record.op is not op:
             return None
-        reads = op.reads()
-        for path, old in zip(reads, record.inputs, strict=True):
+        for path, old in zip(record.reads, record.inputs, strict=True):
             if not _same(lookup(state, path), old):
                 return None
         return record
@@ -232,18 +237,21 @@ class History:
                 raise HistoryError(
                     f"operation {tag!r} ({type(op).__name__}) reads {path}, which nothing "
                     f"before it writes",
-                    tag=tag, path=path,
+                    tag=tag,
+                    path=path,
                 )
             values.append(value)
         try:
             outputs = op.run(dict(zip(reads, values, strict=True)))
         except KineverseError as exc:
-            raise HistoryError(f"operation {tag!r} ({type(op).__name__}) failed: {exc}",
-                               tag=tag, cause=exc) from exc
+            raise HistoryError(
+                f"operation {tag!r} ({type(op).__name__}) failed: {exc}", tag=tag, cause=exc
+            ) from exc
         except Exception as exc:
             raise HistoryError(
                 f"operation {tag!r} ({type(op).__name__}) raised {type(exc).__name__}: {exc}",
-                tag=tag, cause=exc,
+                tag=tag,
+                cause=exc,
             ) from exc
         if not isinstance(outputs, dict) or set(outputs) != set(op.writes()):
             raise HistoryError(
@@ -252,7 +260,7 @@ class History:
                 f"{sorted(map(str, outputs)) if isinstance(outputs, dict) else outputs!r}",
                 tag=tag,
             )
-        return _Entry(tag, op, tuple(values), outputs)
+        return _Entry(tag, op, reads, tuple(values), outputs)
 
     @staticmethod
     def _apply(entry: _Entry, state: Any) -> Any:
@@ -262,19 +270,23 @@ class History:
         try:
             entry.op.check(at)
         except OperationError as exc:
-            raise HistoryError(f"operation {entry.tag!r}: {exc}", tag=entry.tag,
-                               cause=exc) from exc
+            raise HistoryError(f"operation {entry.tag!r}: {exc}", tag=entry.tag, cause=exc) from exc
         for path, value in entry.outputs.items():
             try:
                 state = set_value(state, path, value)
             except PathError as exc:
-                raise HistoryError(f"operation {entry.tag!r} ({type(entry.op).__name__}): {exc}",
-                                   tag=entry.tag, path=path, cause=exc) from exc
+                raise HistoryError(
+                    f"operation {entry.tag!r} ({type(entry.op).__name__}): {exc}",
+                    tag=entry.tag,
+                    path=path,
+                    cause=exc,
+                ) from exc
         return state
 
 
-def _operation_events(old: Sequence[tuple[str, Operation]],
-                      new: Sequence[tuple[str, Operation]]) -> list[OperationEvent]:
+def _operation_events(
+    old: Sequence[tuple[str, Operation]], new: Sequence[tuple[str, Operation]]
+) -> list[OperationEvent]:
     before, after = dict(old), dict(new)
     events = [OperationEvent("removed", t) for t in before if t not in after]
     for tag, op in after.items():
@@ -285,8 +297,7 @@ def _operation_events(old: Sequence[tuple[str, Operation]],
     return events
 
 
-def dependencies(sequence: Sequence[tuple[str, Operation]], paths: Iterable[Path]
-                 ) -> list[str]:
+def dependencies(sequence: Sequence[tuple[str, Operation]], paths: Iterable[Path]) -> list[str]:
     """Tags of the operations that the values at ``paths`` depend on, in sequence order.
 
     Walks backwards: an operation is needed if it writes a path overlapping a needed one;
@@ -305,4 +316,3 @@ def dependencies(sequence: Sequence[tuple[str, Operation]], paths: Iterable[Path
             needed.update(op.reads())
             needed.update(w.parent for w in writes if len(w) > 1)
     return keep[::-1]
-

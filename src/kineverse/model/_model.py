@@ -182,15 +182,18 @@ class Model:
         """Call ``callback(changed_paths)`` on changes at, below or above ``path``."""
         return self._events.on_path(Path(path), callback)
 
-    def on_constraints(self, symbols: Iterable[km.Symbol],
-                       callback: Callable[[dict[Path, Constraint]], Any]) -> Handle:
+    def on_constraints(
+        self, symbols: Iterable[km.Symbol], callback: Callable[[dict[Path, Constraint]], Any]
+    ) -> Handle:
         """Call ``callback(constraints_affecting(symbols))`` when that set changes."""
         symbols = frozenset(symbols)
         return self._events.on_constraints(
-            symbols, lambda _touched: callback(self.constraints_affecting(symbols)))
+            symbols, lambda _touched: callback(self.constraints_affecting(symbols))
+        )
 
-    def on_operations(self, pattern: str,
-                      callback: Callable[[list[OperationEvent]], Any]) -> Handle:
+    def on_operations(
+        self, pattern: str, callback: Callable[[list[OperationEvent]], Any]
+    ) -> Handle:
         """Call ``callback(events)`` when operations whose tag matches ``pattern`` (fnmatch
         syntax, e.g. ``"create pr2/*"``) are added, replaced or removed."""
         return self._events.on_operations(pattern, callback)
@@ -211,11 +214,20 @@ class Model:
             keep = set(self.dependencies(paths))
             sequence = [(t, op) for t, op in sequence if t in keep]
         enc = Encoder(self.registry)
-        ops = [{"tag": tag, "type": self.registry.name_of_operation(type(op)),
-                "params": {k: enc.encode(v, f"{tag}/{k}") for k, v in op.params().items()}}
-               for tag, op in sequence]
-        return {"format": MODEL_FORMAT, "version": _VERSION, "operations": ops,
-                "exprs": enc.expr_table()}
+        ops = [
+            {
+                "tag": tag,
+                "type": self.registry.name_of_operation(type(op)),
+                "params": {k: enc.encode(v, f"{tag}/{k}") for k, v in op.params().items()},
+            }
+            for tag, op in sequence
+        ]
+        return {
+            "format": MODEL_FORMAT,
+            "version": _VERSION,
+            "operations": ops,
+            "exprs": enc.expr_table(),
+        }
 
     @classmethod
     def load(cls, doc: Mapping[str, Any], *, registry: Registry = DEFAULT_REGISTRY) -> Model:
@@ -233,9 +245,12 @@ class Model:
         changes: list[Change] = []
         for i, item in enumerate(raw):
             where = f"operations[{i}]"
-            if not (isinstance(item, dict) and isinstance(item.get("tag"), str)
-                    and isinstance(item.get("type"), str)
-                    and isinstance(item.get("params"), dict)):
+            if not (
+                isinstance(item, dict)
+                and isinstance(item.get("tag"), str)
+                and isinstance(item.get("type"), str)
+                and isinstance(item.get("params"), dict)
+            ):
                 raise SerializationError(f"{where}: needs 'tag', 'type' and 'params'")
             op_cls = registry.get_operation(item["type"])
             params = {k: dec.decode(v, f"{where}/{k}") for k, v in item["params"].items()}
@@ -252,8 +267,14 @@ class Model:
         """The data at ``root`` (default: all) as JSON, stamped with the model version."""
         enc = Encoder(self.registry)
         data = enc.encode(get(self._history.state, Path(root)), str(Path(root)) or "<root>")
-        return {"format": SNAPSHOT_FORMAT, "version": _VERSION, "model_version": self.version,
-                "root": str(Path(root)), "data": data, "exprs": enc.expr_table()}
+        return {
+            "format": SNAPSHOT_FORMAT,
+            "version": _VERSION,
+            "model_version": self.version,
+            "root": str(Path(root)),
+            "data": data,
+            "exprs": enc.expr_table(),
+        }
 
     @staticmethod
     def read_snapshot(doc: Mapping[str, Any], *, registry: Registry = DEFAULT_REGISTRY) -> Any:

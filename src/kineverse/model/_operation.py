@@ -159,8 +159,9 @@ class Operation:
         return f"{type(self).__name__}({', '.join(f'{k}={v}' for k, v in self.params().items())})"
 
 
-def operation_type(cls: type | None = None, *, name: str | None = None,
-                   registry: Registry = DEFAULT_REGISTRY) -> Any:
+def operation_type(
+    cls: type | None = None, *, name: str | None = None, registry: Registry = DEFAULT_REGISTRY
+) -> Any:
     """Class decorator: register an Operation subclass under ``name`` (default: its name)."""
 
     def register(c: type) -> type:
@@ -171,8 +172,12 @@ def operation_type(cls: type | None = None, *, name: str | None = None,
     return register(cls) if cls is not None else register
 
 
-def operation(outputs: str | tuple[str, ...], *, name: str | None = None,
-              registry: Registry = DEFAULT_REGISTRY) -> Callable[[Callable[..., Any]], type]:
+def operation(
+    outputs: str | tuple[str, ...],
+    *,
+    name: str | None = None,
+    registry: Registry = DEFAULT_REGISTRY,
+) -> Callable[[Callable[..., Any]], type]:
     """Function decorator: turn ``fn`` into a registered operation type.
 
     Parameters annotated :data:`Input` (or :data:`Inputs`) are read paths; their values are
@@ -197,11 +202,12 @@ def operation(outputs: str | tuple[str, ...], *, name: str | None = None,
             return fn(**values, **{c: getattr(self, c) for c in consts})
 
         cls = dataclasses.make_dataclass(
-            name or fn.__name__, fields, bases=(Operation,), frozen=True,
-            namespace={"compute": compute, "__doc__": fn.__doc__,
-                       "__module__": fn.__module__},
+            name or fn.__name__,
+            fields,
+            bases=(Operation,),
+            frozen=True,
+            namespace={"compute": compute, "__doc__": fn.__doc__, "__module__": fn.__module__},
         )
         return operation_type(cls, name=name, registry=registry)
 
     return make
-

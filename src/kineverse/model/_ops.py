@@ -112,8 +112,13 @@ class SetConstraint(Operation):
         return _split((self.lower, self.upper, self.expr))
 
     def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
-        return {self.path: Constraint(_resolve(self.lower, inputs), _resolve(self.upper, inputs),
-                                      _resolve(self.expr, inputs))}
+        return {
+            self.path: Constraint(
+                _resolve(self.lower, inputs),
+                _resolve(self.upper, inputs),
+                _resolve(self.expr, inputs),
+            )
+        }
 
 
 @operation_type
@@ -127,11 +132,18 @@ class RemoveConstraint(Remove):
 
 
 _FUNCTIONS: dict[str, Callable[..., Any]] = {
-    "add": operator.add, "sub": operator.sub, "mul": operator.mul,
-    "truediv": operator.truediv, "pow": operator.pow, "neg": operator.neg,
-    "matmul": operator.matmul, "identity": lambda x: x,
-    **{n: getattr(km, n) for n in ("sin", "cos", "tan", "exp", "log", "sqrt", "atan2",
-                                    "minimum", "maximum")},
+    "add": operator.add,
+    "sub": operator.sub,
+    "mul": operator.mul,
+    "truediv": operator.truediv,
+    "pow": operator.pow,
+    "neg": operator.neg,
+    "matmul": operator.matmul,
+    "identity": lambda x: x,
+    **{
+        n: getattr(km, n)
+        for n in ("sin", "cos", "tan", "exp", "log", "sqrt", "atan2", "minimum", "maximum")
+    },
 }
 for _name, _fn in _FUNCTIONS.items():
     DEFAULT_REGISTRY.add_function(_fn, _name)

@@ -70,43 +70,43 @@ def get(root: Any, path: Path) -> Any:
     return value
 
 
-def _with_member(container: Any, part: str, value: Any, where: Path) -> Any:
+def _with_member(container: Any, part: str, value: Any, path: Path, level: int) -> Any:
+    try:
+        return _replace_member(container, part, value)
+    except LookupError as exc:
+        where = Path(path[: level + 1])
+        raise PathError(str(exc).replace("@", str(where)), path=where) from None
+
+
+def _replace_member(container: Any, part: str, value: Any) -> Any:
+    """``container`` with member ``part`` set to ``value``; LookupError with '@' for the path."""
     if isinstance(container, dict):
         new = dict(container)
         if value is MISSING:
             if part not in new:
-                raise PathError(f"cannot remove {where}: nothing there", path=where)
+                raise LookupError("cannot remove @: nothing there")
             del new[part]
         else:
             new[part] = value
         return new
     if isinstance(container, (list, tuple)):
         if not (part.isdigit() and int(part) < len(container)):
-            raise PathError(
-                f"{where}: index {part} is out of range for a sequence of {len(container)}",
-                path=where,
-            )
+            raise LookupError(f"@: index {part} is out of range for a sequence of {len(container)}")
         if value is MISSING:
-            raise PathError(f"cannot remove item {where} of a sequence; set the sequence",
-                            path=where)
+            raise LookupError("cannot remove item @ of a sequence; set the sequence")
         items = list(container)
         items[int(part)] = value
         return items if isinstance(container, list) else type(container)(items)
     if dataclasses.is_dataclass(container) and not isinstance(container, type):
         names = [f.name for f in dataclasses.fields(container)]
         if part not in names:
-            raise PathError(
-                f"{where}: {type(container).__name__} has no member {part!r}; members: "
-                f"{', '.join(names)}",
-                path=where,
+            raise LookupError(
+                f"@: {type(container).__name__} has no member {part!r}; members: {', '.join(names)}"
             )
         if value is MISSING:
-            raise PathError(f"cannot remove field {where}; set it instead", path=where)
+            raise LookupError("cannot remove field @; set it instead")
         return dataclasses.replace(container, **{part: value})
-    raise PathError(
-        f"{where.parent or '<root>'} holds a {type(container).__name__}, which has no members",
-        path=where,
-    )
+    raise LookupError(f"the parent of @ holds a {type(container).__name__}, which has no members")
 
 
 def set_value(root: Any, path: Path, value: Any) -> Any:
@@ -130,7 +130,7 @@ def set_value(root: Any, path: Path, value: Any) -> Any:
         chain.append(nxt)
     new = value
     for i in range(len(path) - 1, -1, -1):
-        new = _with_member(chain[i], path[i], new, Path(path[: i + 1]))
+        new = _with_member(chain[i], path[i], new, path, i)
     return new
 
 
