@@ -8,11 +8,12 @@ import pytest
 
 import kineverse
 import kineverse.math as km
+import kineverse.model as kmodel
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("module", [kineverse, km, kineverse.errors])
+@pytest.mark.parametrize("module", [kineverse, km, kmodel, kineverse.errors])
 def test_every_exported_name_exists(module):
     for name in module.__all__:
         assert getattr(module, name) is not None, name
@@ -22,7 +23,7 @@ def test_math_layer_imports_without_higher_layers_or_plotting():
     code = (
         "import sys, kineverse.math; "
         "bad = [m for m in ('matplotlib', 'coal', 'zenoh', 'viser', 'daqp', "
-        "'kineverse.model', 'kineverse.cli', 'kineverse.demos') if m in sys.modules]; "
+        "'kineverse.cli', 'kineverse.demos') if m in sys.modules]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
