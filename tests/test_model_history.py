@@ -205,7 +205,7 @@ def test_partial_reads_of_an_object_rerun_only_when_their_member_changes():
 # --- defining operations ---------------------------------------------------------------------
 @operation_type
 @dataclass(frozen=True)
-class Scale(Operation):
+class ScaleValue(Operation):
     out: Output
     x: Input
     factor: float = 2.0
@@ -220,7 +220,7 @@ def summarize(a: Input, b: Input, bonus: float = 0.0):
 
 
 def test_dataclass_and_function_operations_declare_reads_and_writes():
-    op = Scale("y", "x", factor=3.0)
+    op = ScaleValue("y", "x", factor=3.0)
     assert op.reads() == (Path("x"),) and op.writes() == (Path("y"),)
     s = summarize("t", "c", a="a", b="b", bonus=1.0)
     assert s.reads() == (Path("a"), Path("b")) and s.writes() == (Path("t"), Path("c"))
@@ -245,7 +245,7 @@ def test_operations_work_on_expressions():
 
 def test_bad_operation_definitions_and_results_are_reported():
     with pytest.raises(OperationError, match="not a valid path"):
-        Scale("bad path", "x")
+        ScaleValue("bad path", "x")
     with pytest.raises(OperationError, match="unknown function"):
         Apply("y", "no_such_function", ())
 
@@ -260,3 +260,28 @@ def test_bad_operation_definitions_and_results_are_reported():
     m = Model()
     with pytest.raises(HistoryError, match="must return a dict"):
         m.append("sloppy", Sloppy("o", "p"))
+
+
+def test_registry_names_are_unique_but_a_redefinition_may_replace_itself():
+    from kineverse.model import Registry
+
+    registry = Registry()
+
+    def make():
+        @dataclass(frozen=True)
+        class Twice(Operation):
+            out: Output
+
+        return Twice
+
+    first, again = make(), make()
+    registry.add_operation(first)
+    registry.add_operation(again)  # same module and qualified name: a re-run definition
+    assert registry.get_operation("Twice") is again
+
+    @dataclass(frozen=True)
+    class Twice(Operation):
+        out: Output
+
+    with pytest.raises(ValueError, match="already registered"):
+        registry.add_operation(Twice)

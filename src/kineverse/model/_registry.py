@@ -18,6 +18,12 @@ __all__ = ["DEFAULT_REGISTRY", "Registry"]
 T = TypeVar("T")
 
 
+def _redefinition(old: Any, new: Any) -> bool:
+    """The same definition run again (a reloaded module, a re-run notebook cell)."""
+    return (getattr(old, "__module__", None) == getattr(new, "__module__", None)
+            and getattr(old, "__qualname__", None) == getattr(new, "__qualname__", None))
+
+
 class Registry:
     """Operation types, data types (dataclasses) and functions, each by a unique name."""
 
@@ -36,8 +42,9 @@ class Registry:
     @staticmethod
     def _add(table: dict[str, Any], kind: str, name: str, item: Any) -> None:
         existing = table.get(name)
-        if existing is not None and existing is not item:
-            raise ValueError(f"{kind} name {name!r} is already registered for {existing!r}")
+        if existing is not None and existing is not item and not _redefinition(existing, item):
+            raise ValueError(f"{kind} name {name!r} is already registered for {existing!r}; "
+                             "pass another name")
         table[name] = item
 
     def add_operation(self, cls: type, name: str | None = None) -> type:
