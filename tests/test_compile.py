@@ -22,15 +22,7 @@ def chain_poses(qs):
 
 
 def numeric_poses(values):
-    t, poses = np.eye(4), []
-    for i, v in enumerate(values):
-        t = (
-            t
-            @ km.translation(0.1, 0.0, 0.05 * i)
-            @ (km.rotation_z(v) if i % 2 else km.rotation_y(v))
-        )
-        poses.append(t)
-    return np.array(poses)
+    return np.array(chain_poses(values))  # the spatial functions take numbers too
 
 
 @pytest.mark.parametrize("backend", ["casadi", "c"])

@@ -32,14 +32,8 @@ class Set(Operation):
 
 @operation_type
 @dataclass(frozen=True)
-class Create(Operation):
+class Create(Set):
     """Create ``value`` at ``path``; the path must not exist yet at this point."""
-
-    path: Output
-    value: Any
-
-    def compute(self) -> Any:
-        return self.value
 
     def check(self, lookup: Callable[[Path], Any]) -> None:
         if lookup(self.path) is not MISSING:
