@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "CompileError",
     "ExpressionError",
+    "GeometryError",
     "HistoryError",
     "KineverseError",
     "OperationError",
@@ -17,6 +18,7 @@ __all__ = [
     "SerializationError",
     "ShapeError",
     "SymbolError",
+    "UrdfError",
 ]
 
 
@@ -89,3 +91,18 @@ class HistoryError(KineverseError):
         self.tag = tag
         self.path = path
         self.cause = cause
+
+
+class GeometryError(KineverseError, ValueError):
+    """A geometric primitive or mesh is invalid (non-positive size, missing file, ...)."""
+
+
+class UrdfError(KineverseError, ValueError):
+    """A URDF document is malformed or cannot be expressed; names the element at fault.
+
+    ``element`` is a short description such as ``"joint 'elbow'"`` or ``"link 'base'"``.
+    """
+
+    def __init__(self, message: str, *, element: str | None = None) -> None:
+        super().__init__(message)
+        self.element = element

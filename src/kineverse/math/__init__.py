@@ -68,6 +68,7 @@ from ._spatial import position_of as position_of
 from ._spatial import quaternion as quaternion
 from ._spatial import quaternion_from_matrix as quaternion_from_matrix
 from ._spatial import rotation_of as rotation_of
+from ._spatial import rotation_vector as rotation_vector
 from ._spatial import rotation_x as rotation_x
 from ._spatial import rotation_y as rotation_y
 from ._spatial import rotation_z as rotation_z

@@ -42,6 +42,7 @@ __all__ = [
     "quaternion",
     "quaternion_from_matrix",
     "rotation_of",
+    "rotation_vector",
     "rotation_x",
     "rotation_y",
     "rotation_z",
@@ -100,6 +101,27 @@ def axis_angle(axis: Sequence[Any] | Any, angle: Any) -> Any:
             [c + x * x * t, x * y * t - z * s, x * z * t + y * s, 0],
             [y * x * t + z * s, c + y * y * t, y * z * t - x * s, 0],
             [z * x * t - y * s, z * y * t + x * s, c + z * z * t, 0],
+            [0, 0, 0, 1],
+        ]
+    )
+
+
+def rotation_vector(rx: Any, ry: Any, rz: Any) -> Any:
+    """Rotation by the rotation vector r = θ·axis (the exponential map of so(3)).
+
+    R = I + (sin θ/θ)[r]× + ((1 − cos θ)/θ²)[r]×², with Taylor coefficients below
+    θ = 1e-4, so value and gradient are well defined at r = 0 too.
+    """
+    s = rx * rx + ry * ry + rz * rz
+    theta = sqrt(maximum(s, 1e-8))
+    small = less(s, 1e-8)
+    a = if_else(small, 1 - s / 6, sin(theta) / theta)
+    b = if_else(small, 0.5 - s / 24, (1 - cos(theta)) / (theta * theta))
+    return matrix(
+        [
+            [1 - b * (ry * ry + rz * rz), b * rx * ry - a * rz, b * rx * rz + a * ry, 0],
+            [b * rx * ry + a * rz, 1 - b * (rx * rx + rz * rz), b * ry * rz - a * rx, 0],
+            [b * rx * rz - a * ry, b * ry * rz + a * rx, 1 - b * (rx * rx + ry * ry), 0],
             [0, 0, 0, 1],
         ]
     )

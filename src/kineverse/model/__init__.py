@@ -26,8 +26,12 @@ from ._ops import Set as Set
 from ._ops import SetConstraint as SetConstraint
 from ._path import Path as Path
 from ._path import PathLike as PathLike
+from ._path import escape_part as escape_part
+from ._path import is_part as is_part
+from ._path import unescape_part as unescape_part
 from ._registry import DEFAULT_REGISTRY as DEFAULT_REGISTRY
 from ._registry import Registry as Registry
 from ._tree import MISSING as MISSING
+from ._tree import find_instances as find_instances
 
 __all__ = [name for name in dir() if not name.startswith("_")]

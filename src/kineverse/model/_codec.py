@@ -7,7 +7,8 @@ Plain JSON values stay as they are; everything else is a tagged object:
   ``kineverse.expr`` format, so sub-expressions shared between values stay shared);
 * ``{"$tuple": [...]}``, ``{"$array": [...]}`` (float numpy array), ``{"$float": "inf"}``;
 * ``{"$dict": [[key, value], ...]}`` a dict whose keys are not all plain strings;
-* ``{"$type": name, "fields": {...}}`` an instance of a registered dataclass.
+* ``{"$type": name, "fields": {...}}`` an instance of a registered dataclass (its
+  constructor fields; fields with ``init=False`` are derived and recomputed).
 
 Only registered types are constructed when decoding; data never names code to import.
 """

@@ -17,7 +17,7 @@ from .. import math as km
 from ..errors import ShapeError
 from ._path import Path
 from ._registry import DEFAULT_REGISTRY
-from ._tree import children
+from ._tree import find_instances
 
 __all__ = ["Constraint", "ConstraintIndex", "find_constraints"]
 
@@ -53,11 +53,7 @@ DEFAULT_REGISTRY.add_type(Constraint)
 
 def find_constraints(value: Any, path: Path) -> Iterator[tuple[Path, Constraint]]:
     """Every constraint stored at or below ``path`` in ``value``."""
-    if isinstance(value, Constraint):
-        yield path, value
-        return
-    for part, child in children(value):
-        yield from find_constraints(child, path / part)
+    return find_instances(value, path, Constraint)
 
 
 class ConstraintIndex:

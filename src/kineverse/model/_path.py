@@ -7,7 +7,7 @@ from typing import Union
 
 from ..errors import PathError
 
-__all__ = ["Path", "PathLike", "is_part"]
+__all__ = ["Path", "PathLike", "escape_part", "is_part", "unescape_part"]
 
 _FORBIDDEN = set("/*$?#") | {" ", "\t", "\n", "\r"}
 
@@ -17,6 +17,21 @@ PathLike = Union["Path", str, Iterable[str]]
 def is_part(value: object) -> bool:
     """True if ``value`` can be one part of a path."""
     return isinstance(value, str) and bool(value) and not any(c in _FORBIDDEN for c in value)
+
+
+def escape_part(name: str) -> str:
+    """A path part for any non-empty name: ``%`` and the forbidden characters become
+    ``%XX`` (``"iris/imu"`` → ``"iris%2Fimu"``); :func:`unescape_part` reverses it."""
+    if not name:
+        raise PathError("an empty name cannot be a path part", path=name)
+    return "".join(f"%{ord(c):02X}" if c in _FORBIDDEN or c == "%" else c for c in name)
+
+
+def unescape_part(part: str) -> str:
+    """The name that :func:`escape_part` turned into ``part``."""
+    from urllib.parse import unquote
+
+    return unquote(part)
 
 
 class Path(tuple):

@@ -20,8 +20,9 @@ T = TypeVar("T")
 
 def _redefinition(old: Any, new: Any) -> bool:
     """The same definition run again (a reloaded module, a re-run notebook cell)."""
-    return (getattr(old, "__module__", None) == getattr(new, "__module__", None)
-            and getattr(old, "__qualname__", None) == getattr(new, "__qualname__", None))
+    return getattr(old, "__module__", None) == getattr(new, "__module__", None) and getattr(
+        old, "__qualname__", None
+    ) == getattr(new, "__qualname__", None)
 
 
 class Registry:
@@ -43,8 +44,9 @@ class Registry:
     def _add(table: dict[str, Any], kind: str, name: str, item: Any) -> None:
         existing = table.get(name)
         if existing is not None and existing is not item and not _redefinition(existing, item):
-            raise ValueError(f"{kind} name {name!r} is already registered for {existing!r}; "
-                             "pass another name")
+            raise ValueError(
+                f"{kind} name {name!r} is already registered for {existing!r}; pass another name"
+            )
         table[name] = item
 
     def add_operation(self, cls: type, name: str | None = None) -> type:

@@ -11,12 +11,21 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, TypeVar
 
 from ..errors import PathError
 from ._path import Path, is_part
 
-__all__ = ["MISSING", "children", "get", "iter_paths", "lookup", "remove", "set_value"]
+__all__ = [
+    "MISSING",
+    "children",
+    "find_instances",
+    "get",
+    "iter_paths",
+    "lookup",
+    "remove",
+    "set_value",
+]
 
 
 class _Missing:
@@ -164,3 +173,15 @@ def iter_paths(root: Any, prefix: Path, depth: int | None = None) -> Iterator[Pa
             yield from walk(below, child, level + 1)
 
     yield from walk(prefix, get(root, prefix), 0)
+
+
+T = TypeVar("T")
+
+
+def find_instances(value: Any, path: Path, cls: type[T]) -> Iterator[tuple[Path, T]]:
+    """Every instance of ``cls`` at or below ``path`` (not looking inside the instances)."""
+    if isinstance(value, cls):
+        yield path, value
+        return
+    for part, child in children(value):
+        yield from find_instances(child, path / part, cls)

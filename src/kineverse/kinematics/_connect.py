@@ -1,0 +1,90 @@
+"""Connecting frames through joints, and kinematic queries on a model."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .. import math as km
+from ..errors import OperationError
+from ..model import Model, Operation, Path, PathLike, find_instances, operation_type
+from ._joints import Joint
+from ._types import Frame, RigidBody
+
+__all__ = ["Connect", "bodies_moving_with", "frame_pose", "frame_symbols", "frames"]
+
+
+@operation_type
+@dataclass(frozen=True)
+class Connect(Operation):
+    """Attach frame ``child`` to frame ``parent`` through the joint stored at ``joint``.
+
+    Reads the joint, the parent's pose and the child; writes the child with
+    ``parent``, ``T_parent_frame`` = the joint's transform and ``pose`` = parent pose ·
+    transform. Tag it ``connect <parent> <child>``.
+    """
+
+    joint: Path
+    parent: Path
+    child: Path
+
+    def __post_init__(self) -> None:
+        for name in ("joint", "parent", "child"):
+            object.__setattr__(self, name, Path(getattr(self, name)))
+
+    def reads(self) -> tuple[Path, ...]:
+        return (self.joint, self.parent / "pose", self.child)
+
+    def writes(self) -> tuple[Path, ...]:
+        return (self.child,)
+
+    def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
+        joint, parent_pose, child = (inputs[p] for p in self.reads())
+        if not isinstance(joint, Joint):
+            raise OperationError(f"{self.joint} holds a {type(joint).__name__}, not a joint")
+        if not isinstance(child, Frame):
+            raise OperationError(f"{self.child} holds a {type(child).__name__}, not a frame")
+        if (joint.parent, joint.child) != (self.parent, self.child):
+            raise OperationError(
+                f"joint {self.joint} connects {joint.parent} to {joint.child}, not "
+                f"{self.parent} to {self.child}"
+            )
+        transform = joint.transform()
+        return {
+            self.child: dataclasses.replace(
+                child, parent=self.parent, T_parent_frame=transform, pose=parent_pose @ transform
+            )
+        }
+
+
+def frames(model: Model, root: PathLike = "") -> dict[Path, Frame]:
+    """Every frame (and rigid body) at or below ``root``."""
+    return dict(find_instances(model.get(root), Path(root), Frame))
+
+
+def frame_pose(model: Model, frame: PathLike, relative_to: PathLike | None = None) -> Any:
+    """T_ref_frame: the pose of ``frame`` in frame ``relative_to`` (default: the root)."""
+    pose = model.get(Path(frame) / "pose")
+    if relative_to is None:
+        return pose
+    return km.inverse(model.get(Path(relative_to) / "pose")) @ pose
+
+
+def frame_symbols(model: Model, frame: PathLike) -> frozenset[km.Symbol]:
+    """The symbols the pose of ``frame`` depends on."""
+    pose = model.get(Path(frame) / "pose")
+    return km.free_symbols(pose) if km.is_symbolic(pose) else frozenset()
+
+
+def bodies_moving_with(
+    model: Model, symbols: Iterable[km.Symbol], root: PathLike = ""
+) -> list[Path]:
+    """The rigid bodies at or below ``root`` whose pose depends on any of ``symbols``."""
+    wanted = frozenset(symbols)
+    return [
+        path
+        for path, body in find_instances(model.get(root), Path(root), RigidBody)
+        if body.symbols & wanted
+    ]

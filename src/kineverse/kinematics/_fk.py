@@ -1,0 +1,88 @@
+"""Forward kinematics of an articulated object, compiled into one function."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..errors import KineverseError
+from ..model import Model, Path, PathLike
+from ._types import ArticulatedObject
+
+__all__ = ["ForwardKinematics"]
+
+
+class ForwardKinematics:
+    """The poses T_root_link of all (or some) links of an articulated object.
+
+    The link poses in the model already share every tree prefix (each child's pose is its
+    parent's pose times the joint transform), so the compiled function evaluates each
+    common prefix once. Argument order (:attr:`symbols`): the joints' own DoF symbols in
+    the object's joint order, then any other symbol the poses depend on (e.g. of a base
+    joint connecting the object to the world), by name.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        root: PathLike,
+        *,
+        links: Sequence[str] | None = None,
+        backend: str = "c",
+    ) -> None:
+        obj = model.get(root)
+        if not isinstance(obj, ArticulatedObject):
+            raise KineverseError(
+                f"{root} holds a {type(obj).__name__}, not an articulated "
+                "object (load a URDF there first)"
+            )
+        self.root = Path(root)
+        self.links: tuple[str, ...] = tuple(links if links is not None else obj.links)
+        unknown = [n for n in self.links if n not in obj.links]
+        if unknown:
+            raise KineverseError(f"{root} has no links {', '.join(unknown)}")
+        poses = [obj.links[n].pose for n in self.links]
+        ordered: list[km.Symbol] = []
+        for joint in obj.joints.values():
+            ordered.extend(s for s in joint.dofs() if s not in ordered)
+        used: set[km.Symbol] = set()
+        for pose in poses:
+            if km.is_symbolic(pose):
+                used |= km.free_symbols(pose)
+        extra = sorted(used - set(ordered), key=lambda s: s.name)
+        self.symbols: tuple[km.Symbol, ...] = (*ordered, *extra)
+        self._joint_names = {j.name.rsplit("/", 1)[-1]: j for j in obj.joints.values()}
+        self.function = km.compile(poses, self.symbols, backend=backend)
+
+    def vector(self, values: Mapping[Any, float] | None = None) -> np.ndarray:
+        """An argument vector from {joint name, joint path or symbol: value}; others 0."""
+        q = np.zeros(len(self.symbols))
+        index = {s: i for i, s in enumerate(self.symbols)}
+        for key, value in (values or {}).items():
+            if isinstance(key, km.Symbol):
+                sym = key
+            else:
+                joint = self._joint_names.get(str(key))
+                sym = km.Position(joint.name if joint is not None else str(key))
+            if sym not in index:
+                raise KineverseError(
+                    f"{key!r} is not a DoF of {self.root}; DoFs: "
+                    f"{', '.join(s.dof.rsplit('/', 1)[-1] for s in self.symbols)}"
+                )
+            q[index[sym]] = value
+        return q
+
+    def __call__(self, q: Any) -> np.ndarray:
+        """All poses for one configuration: an array (n_links, 4, 4)."""
+        return self.function(q)
+
+    def batch(self, qs: Any) -> np.ndarray:
+        """Poses for N configurations (rows of ``qs``): an array (N, n_links, 4, 4)."""
+        return self.function.batch(qs)
+
+    def poses(self, q: Any) -> dict[str, np.ndarray]:
+        """{link name: T_root_link} for one configuration."""
+        return dict(zip(self.links, self.function(q), strict=True))
