@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -31,7 +31,7 @@ class ForwardKinematics:
         root: PathLike,
         *,
         links: Sequence[str] | None = None,
-        backend: str = "c",
+        backend: Literal["casadi", "c"] = "c",
     ) -> None:
         obj = model.get(root)
         if not isinstance(obj, ArticulatedObject):

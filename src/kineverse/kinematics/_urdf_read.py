@@ -51,7 +51,7 @@ class _JointSpec:
     parent: str
     child: str
     origin: np.ndarray
-    axis: tuple[float, float, float]
+    axis: tuple[float, ...]
     limits: Limits
     mimic: tuple[str, float, float] | None
 
@@ -230,7 +230,7 @@ class _Reader:
             axis,
             limits,
             mimic,
-        )  # type: ignore[arg-type]
+        )
 
 
 def parse_urdf(
@@ -345,8 +345,12 @@ def _joint_path(prefix: Path, name: str) -> Path:
     return prefix / "joints" / escape_part(name)
 
 
+def _axis3(axis: tuple[float, ...]) -> tuple[float, float, float]:
+    return (axis[0], axis[1], axis[2])
+
+
 def _joint(spec: _JointSpec, prefix: Path, specs: dict[str, _JointSpec]) -> Joint:
-    common = {
+    common: dict[str, Any] = {
         "name": str(_joint_path(prefix, spec.name)),
         "parent": _link(prefix, spec.parent),
         "child": _link(prefix, spec.child),
@@ -357,7 +361,7 @@ def _joint(spec: _JointSpec, prefix: Path, specs: dict[str, _JointSpec]) -> Join
     if spec.type == "floating":
         return FloatingJoint(**common)
     if spec.type == "planar":
-        return PlanarJoint(**common, axis=spec.axis)
+        return PlanarJoint(**common, axis=_axis3(spec.axis))
     mimic = None
     if spec.mimic is not None:
         target, mult, off = _mimic_root(spec, specs)
@@ -365,7 +369,7 @@ def _joint(spec: _JointSpec, prefix: Path, specs: dict[str, _JointSpec]) -> Join
     cls = {"revolute": RevoluteJoint, "continuous": ContinuousJoint, "prismatic": PrismaticJoint}[
         spec.type
     ]
-    return cls(**common, axis=spec.axis, limits=spec.limits, mimic=mimic)
+    return cls(**common, axis=_axis3(spec.axis), limits=spec.limits, mimic=mimic)
 
 
 def urdf_operations(robot: UrdfRobot, prefix: Path) -> list[Change]:

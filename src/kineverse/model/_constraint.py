@@ -24,11 +24,14 @@ __all__ = ["Constraint", "ConstraintIndex", "find_constraints"]
 
 @dataclass(frozen=True, eq=False)
 class Constraint:
-    """``lower ≤ expr ≤ upper``; each part a number or an expression. Equality: lower = upper."""
+    """``lower ≤ expr ≤ upper``; each part a number or an expression, stored as an Expr.
 
-    lower: km.Expr
-    upper: km.Expr
-    expr: km.Expr
+    Equality: lower = upper.
+    """
+
+    lower: km.ExprLike
+    upper: km.ExprLike
+    expr: km.ExprLike
 
     def __post_init__(self) -> None:
         for name in ("lower", "upper", "expr"):
@@ -108,14 +111,15 @@ class ConstraintIndex:
         lo, hi = -np.inf, np.inf
         for path in self._by_symbol.get(symbol, ()):
             c = self._by_path[path]
-            if c.expr.nodes or not c.expr.sx.is_symbolic():
+            expr, lower, upper = km.as_expr(c.expr), km.as_expr(c.lower), km.as_expr(c.upper)
+            if expr.nodes or not expr.sx.is_symbolic():
                 continue
-            if c.expr.sx.element_hash() != symbol.sx.element_hash():
+            if expr.sx.element_hash() != symbol.sx.element_hash():
                 continue
-            if c.lower.is_constant:
-                lo = max(lo, float(c.lower))
-            if c.upper.is_constant:
-                hi = min(hi, float(c.upper))
+            if lower.is_constant:
+                lo = max(lo, float(lower))
+            if upper.is_constant:
+                hi = min(hi, float(upper))
         return lo, hi
 
     def apply_changes(self, changes: Mapping[Path, Constraint | None]) -> None:

@@ -31,38 +31,38 @@ import dataclasses
 import inspect
 import typing
 from collections.abc import Callable, Mapping
-from typing import Any, ClassVar, get_args, get_origin
+from typing import Annotated, Any, ClassVar, get_origin
 
 from ..errors import OperationError
-from ._path import Path
+from ._path import Path, PathLike
 from ._registry import DEFAULT_REGISTRY, Registry
 
 __all__ = ["Input", "Inputs", "Operation", "Output", "operation", "operation_type"]
 
 
-class Input(Path):
-    """Annotation marker: a path the operation reads (the field holds the Path)."""
+class _Role:
+    __slots__ = ("name",)
 
-    __slots__ = ()
+    def __init__(self, name: str) -> None:
+        self.name = name
 
-
-class Output(Path):
-    """Annotation marker: a path the operation writes (the field holds the Path)."""
-
-    __slots__ = ()
+    def __repr__(self) -> str:
+        return self.name
 
 
-#: Annotation marker: a tuple of paths the operation reads.
-Inputs = tuple[Input, ...]
+#: Annotation: a path the operation reads (the field holds the Path; compute() its value).
+Input = Annotated[PathLike, _Role("input")]
+#: Annotation: a path the operation writes.
+Output = Annotated[PathLike, _Role("output")]
+#: Annotation: a tuple of paths the operation reads.
+Inputs = Annotated[tuple[PathLike, ...], _Role("inputs")]
 
 
 def _kind(hint: Any) -> str:
-    if hint is Input:
-        return "input"
-    if hint is Output:
-        return "output"
-    if get_origin(hint) is tuple and get_args(hint) == (Input, ...):
-        return "inputs"
+    if get_origin(hint) is Annotated:
+        for meta in hint.__metadata__:
+            if isinstance(meta, _Role):
+                return meta.name
     return "param"
 
 
@@ -84,7 +84,7 @@ class Operation:
     @classmethod
     def _kinds(cls) -> dict[str, str]:
         if not cls._field_kinds and dataclasses.is_dataclass(cls):
-            hints = typing.get_type_hints(cls)
+            hints = typing.get_type_hints(cls, include_extras=True)
             cls._field_kinds = {f.name: _kind(hints.get(f.name)) for f in dataclasses.fields(cls)}
         return cls._field_kinds
 
@@ -187,7 +187,7 @@ def operation(
     outs = (outputs,) if isinstance(outputs, str) else tuple(outputs)
 
     def make(fn: Callable[..., Any]) -> type:
-        hints = typing.get_type_hints(fn)
+        hints = typing.get_type_hints(fn, include_extras=True)
         fields: list[Any] = [(o, Output) for o in outs]
         for pname, param in inspect.signature(fn).parameters.items():
             hint = hints.get(pname, Any)

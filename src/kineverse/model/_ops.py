@@ -36,7 +36,7 @@ class Create(Set):
     """Create ``value`` at ``path``; the path must not exist yet at this point."""
 
     def check(self, lookup: Callable[[Path], Any]) -> None:
-        if lookup(self.path) is not MISSING:
+        if lookup(Path(self.path)) is not MISSING:
             raise OperationError(f"cannot create {self.path}: it already exists")
 
 
@@ -51,7 +51,7 @@ class Remove(Operation):
         return MISSING
 
     def check(self, lookup: Callable[[Path], Any]) -> None:
-        if lookup(self.path) is MISSING:
+        if lookup(Path(self.path)) is MISSING:
             raise OperationError(f"cannot remove {self.path}: nothing is there")
 
 
@@ -88,7 +88,7 @@ class Apply(Operation):
 
     def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
         fn = DEFAULT_REGISTRY.get_function(self.fn)
-        return {self.out: fn(*(_resolve(a, inputs) for a in self.args))}
+        return {Path(self.out): fn(*(_resolve(a, inputs) for a in self.args))}
 
 
 @operation_type
@@ -107,7 +107,7 @@ class SetConstraint(Operation):
 
     def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
         return {
-            self.path: Constraint(
+            Path(self.path): Constraint(
                 _resolve(self.lower, inputs),
                 _resolve(self.upper, inputs),
                 _resolve(self.expr, inputs),
@@ -121,7 +121,7 @@ class RemoveConstraint(Remove):
     """Remove the constraint stored at ``path``."""
 
     def check(self, lookup: Callable[[Path], Any]) -> None:
-        if not isinstance(lookup(self.path), Constraint):
+        if not isinstance(lookup(Path(self.path)), Constraint):
             raise OperationError(f"cannot remove constraint {self.path}: there is none")
 
 

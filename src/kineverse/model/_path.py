@@ -11,9 +11,6 @@ __all__ = ["Path", "PathLike", "escape_part", "is_part", "unescape_part"]
 
 _FORBIDDEN = set("/*$?#") | {" ", "\t", "\n", "\r"}
 
-PathLike = Union["Path", str, Iterable[str]]
-
-
 def is_part(value: object) -> bool:
     """True if ``value`` can be one part of a path."""
     return isinstance(value, str) and bool(value) and not any(c in _FORBIDDEN for c in value)
@@ -102,3 +99,7 @@ class Path(tuple):
         """The root, then every ancestor, then the path itself."""
         for i in range(len(self) + 1):
             yield tuple.__new__(Path, self[:i])
+
+
+#: What converts to a Path: a Path, a "a/b/c" string or a sequence of parts.
+PathLike = Union[Path, str, Iterable[str]]
