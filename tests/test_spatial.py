@@ -153,13 +153,15 @@ def test_norm_dot_cross_on_numbers_and_symbols():
 
 
 def test_rotation_vector_is_the_exponential_map_also_near_zero():
-    vectors = [rot.as_rotvec() for rot in ROTATIONS] + [np.zeros(3), np.array([1e-6, 0, 2e-7]),
-                                                        np.array([0.0, 0.0, np.pi])]
+    vectors = [rot.as_rotvec() for rot in ROTATIONS] + [
+        np.zeros(3),
+        np.array([1e-6, 0, 2e-7]),
+        np.array([0.0, 0.0, np.pi]),
+    ]
     for rv in vectors:
         expected = as4(Rotation.from_rotvec(rv))
         np.testing.assert_allclose(km.rotation_vector(*rv), expected, atol=1e-12)
-        np.testing.assert_allclose(symbolic(km.rotation_vector, q[:3], rv), expected,
-                                   atol=1e-12)
+        np.testing.assert_allclose(symbolic(km.rotation_vector, q[:3], rv), expected, atol=1e-12)
     # the gradient at 0 is finite: d/drz of R[1, 0] is 1
     g = km.gradient(km.rotation_vector(*q[:3])[1, 0])
     assert evaluate(g[q[2].derivative()], {s: 0.0 for s in q[:3]})[0, 0] == pytest.approx(1.0)

@@ -35,5 +35,6 @@ from ._urdf_read import UrdfRobot as UrdfRobot
 from ._urdf_read import load_urdf as load_urdf
 from ._urdf_read import parse_urdf as parse_urdf
 from ._urdf_read import urdf_operations as urdf_operations
+from ._urdf_write import to_urdf as to_urdf
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -427,19 +427,23 @@ def load_urdf(
     packages: Mapping[str, str | os.PathLike[str]] | None = None,
     copy_visuals_to_collisions: bool = False,
     strict_meshes: bool = False,
+    base_dir: str | os.PathLike[str] | None = None,
 ) -> Path:
     """Load a URDF (file, xacro file or XML string) into ``model`` under ``prefix``.
 
-    ``prefix`` defaults to the robot's name. Returns the path of the articulated object.
+    ``prefix`` defaults to the robot's name. Relative mesh paths and package lookups start
+    from the file's directory, or ``base_dir`` for a string. Missing visual meshes warn
+    (``strict_meshes`` makes them errors); missing collision meshes are errors. Returns
+    the path of the articulated object.
 
     Raises:
         UrdfError: the document is malformed (the model is unchanged).
         HistoryError: the operations conflict with the model (e.g. the prefix exists).
     """
-    text, base_dir = read_urdf_text(source)
+    text, file_dir = read_urdf_text(source)
     robot = parse_urdf(
         text,
-        base_dir=base_dir,
+        base_dir=file_dir if file_dir is not None else base_dir,
         packages=packages,
         copy_visuals_to_collisions=copy_visuals_to_collisions,
         strict_meshes=strict_meshes,

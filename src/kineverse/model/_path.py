@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Union
 
 from ..errors import PathError
 
 __all__ = ["Path", "PathLike", "escape_part", "is_part", "unescape_part"]
 
 _FORBIDDEN = set("/*$?#") | {" ", "\t", "\n", "\r"}
+
 
 def is_part(value: object) -> bool:
     """True if ``value`` can be one part of a path."""
@@ -102,4 +102,4 @@ class Path(tuple):
 
 
 #: What converts to a Path: a Path, a "a/b/c" string or a sequence of parts.
-PathLike = Union[Path, str, Iterable[str]]
+PathLike = Path | str | Iterable[str]
