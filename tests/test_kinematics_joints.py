@@ -160,7 +160,7 @@ def test_diff_drive_wheels_enter_the_gradients_not_swapped():
         )
     )
     wl, wr = base.wheels
-    x, y, theta = base.coordinates()
+    x, _y, theta = base.coordinates()
     th = base.symbol("theta")
     g = km.gradient(theta)
     assert evaluate(g[wr], {})[0, 0] == pytest.approx(0.06 / 0.3748)

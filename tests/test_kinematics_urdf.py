@@ -41,7 +41,7 @@ def test_operations_carry_the_design_tags():
 
 
 def test_testbot_left_finger_mirrors_right_and_both_keep_their_limits():
-    m, path = load(URDFS["testbot"], prefix="testbot")
+    m, _path = load(URDFS["testbot"], prefix="testbot")
     right, left = (m.get(f"testbot/joints/{n}_finger_joint") for n in ("right", "left"))
     q = right.symbol()
     assert left.mimic is not None and left.mimic.multiplier == -1.0
@@ -133,7 +133,7 @@ def test_package_uris_resolve_through_maps_ros_package_path_and_ancestors(tmp_pa
     explicit = PackageResolver({"fetch_description": tmp_path})
     assert explicit.resolve("package://fetch_description/x.stl") == tmp_path / "x.stl"
     assert PackageResolver().resolve("package://unknown_pkg/x.stl") is None
-    m, path = load(urdf, prefix="fetch")
+    m, _path = load(urdf, prefix="fetch")
     mesh = m.get("fetch/links/l_wheel_link").collisions[0].geometry
     assert isinstance(mesh, Mesh) and mesh.uri.startswith("package://")
 
@@ -208,9 +208,9 @@ def test_missing_visual_meshes_warn_unless_strict():
         '<link name="a"><visual><geometry><mesh '
         'filename="missing.dae"/></geometry></visual></link>',
     )
-    with pytest.warns(RuntimeWarning, match="missing.dae"):
+    with pytest.warns(RuntimeWarning, match=r"missing\.dae"):
         load_urdf(Model(), text)
-    with pytest.raises(UrdfError, match="missing.dae"):
+    with pytest.raises(UrdfError, match=r"missing\.dae"):
         load_urdf(Model(), text, strict_meshes=True)
 
 
