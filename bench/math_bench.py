@@ -158,8 +158,8 @@ def main() -> None:
     from kineverse.demos.diffdrive import diff_drive_base
 
     base = diff_drive_base("bench_base")
-    t_dd, (_, dd_poses, _) = timed(lambda: build_kineverse(n, base.pose), repeat=3)
-    wheels = [base.wheel_left, base.wheel_right]
+    t_dd, (_, dd_poses, _) = timed(lambda: build_kineverse(n, base.motion()), repeat=3)
+    wheels = [base.wheels[0], base.wheels[1]]
     t_grad, dd_jac = timed(
         lambda: km.jacobian(
             km.position_of(dd_poses[-1])[:3], [*wheels, *[q.derivative() for q in qs]]

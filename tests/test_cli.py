@@ -43,3 +43,46 @@ def test_module_runs_as_a_program():
         check=True,
     )
     assert result.stdout.startswith("kineverse ")
+
+
+def test_inspect_reports_like_check_urdf(capsys):
+    from robots import URDFS
+
+    assert main(["inspect", str(URDFS["testbot"]), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["root"] == "base_link" and info["links"] == 10 and info["dof"] == 8
+    assert info["joints_by_type"] == {"continuous": 2, "prismatic": 4, "revolute": 3}
+    assert info["mimic"]["left_finger_joint"]["follows"] == "right_finger_joint"
+    assert info["limits"]["elbow_joint"]["upper"] == 1.57
+    assert main(["inspect", str(URDFS["pr2"])]) == 0
+    text = capsys.readouterr().out
+    assert "root link: base_footprint" in text and "DoF: 20" in text
+
+
+def test_fk_prints_every_link_pose_as_json(capsys):
+    import numpy as np
+
+    from kineverse.kinematics import ForwardKinematics, load_urdf
+    from kineverse.model import Model
+    from robots import URDFS
+
+    assert main(["fk", str(URDFS["microwave"]), "--q", "door_joint=0.5", "--json"]) == 0
+    links = json.loads(capsys.readouterr().out)["links"]
+    m = Model()
+    path = load_urdf(m, URDFS["microwave"])
+    fk = ForwardKinematics(m, path, backend="casadi")
+    expected = fk.poses(fk.vector({"door_joint": 0.5}))
+    assert set(links) == set(expected)
+    for name, pose in expected.items():
+        np.testing.assert_allclose(links[name], pose, atol=1e-12)
+
+
+def test_fk_rejects_unknown_and_mimic_joints_with_a_helpful_message(capsys):
+    from robots import URDFS
+
+    assert main(["fk", str(URDFS["testbot"]), "--q", "nope=1"]) == 1
+    assert "not a DoF" in capsys.readouterr().err
+    assert main(["fk", str(URDFS["testbot"]), "--q", "left_finger_joint=0.01"]) == 1
+    assert "mimic" in capsys.readouterr().err
+    assert main(["fk", "/no/such.urdf"]) == 1
+    assert "no such URDF file" in capsys.readouterr().err

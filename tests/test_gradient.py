@@ -58,10 +58,10 @@ def base():
 
 
 def test_differential_drive_base_gradients_carry_wheel_entries(base):
-    x_, y_, th = base.state
-    wl, wr = base.wheel_left, base.wheel_right
+    x_, y_, th = base.dofs()
+    wl, wr = base.wheels[0], base.wheels[1]
     vals = {th: 0.7}
-    gx, gy, gth = (km.gradient(e) for e in (base.x, base.y, base.theta))
+    gx, gy, gth = (km.gradient(e) for e in base.coordinates())
     assert set(gx) == {x_.derivative(), wl, wr}
     assert set(gy) == {y_.derivative(), wl, wr}
     assert set(gth) == {th.derivative(), wl, wr}
@@ -74,25 +74,25 @@ def test_differential_drive_base_gradients_carry_wheel_entries(base):
 
 
 def test_a_point_on_the_base_moves_with_the_wheels_in_x_and_y_only(base):
-    x_, y_, th = base.state
-    p_world = base.pose @ km.point3(0.2, 0.1, 0.3)
+    x_, y_, th = base.dofs()
+    p_world = base.motion() @ km.point3(0.2, 0.1, 0.3)
     vals = {x_: 0.1, y_: -0.2, th: 0.4}
     for i in (0, 1):
         g = km.gradient(p_world[i])
-        for w in (base.wheel_left, base.wheel_right):
+        for w in (base.wheels[0], base.wheels[1]):
             assert abs(evaluate(g[w], vals)[0, 0]) > 1e-3
     gz = km.gradient(p_world[2])
-    assert base.wheel_left not in gz and base.wheel_right not in gz
+    assert base.wheels[0] not in gz and base.wheels[1] not in gz
 
 
 def test_wheel_entries_follow_the_chain_rule_through_the_offset(base):
-    x_, y_, th = base.state
+    x_, y_, th = base.dofs()
     ox, oy = 0.2, 0.1
-    px = (base.pose @ km.point3(ox, oy, 0))[0]
+    px = (base.motion() @ km.point3(ox, oy, 0))[0]
     t = 0.4
     # p_x = x + ox cos θ − oy sin θ: ∂/∂ω_l = r/2 cos θ + (−ox sin θ − oy cos θ)(−r/L)
     expected = R / 2 * np.cos(t) + (-ox * np.sin(t) - oy * np.cos(t)) * (-R / L)
-    got = evaluate(km.gradient(px)[base.wheel_left], {x_: 0, y_: 0, th: t})[0, 0]
+    got = evaluate(km.gradient(px)[base.wheels[0]], {x_: 0, y_: 0, th: t})[0, 0]
     assert got == pytest.approx(expected, abs=1e-12)
 
 
@@ -215,11 +215,11 @@ def test_numpy_vector_on_the_left_of_an_expression():
 
 
 def test_jacobian_uses_augmented_entries_and_zero_columns(base):
-    p = (base.pose @ km.point3(0.1, 0, 0))[:2]
-    wrt = [base.wheel_left, base.wheel_right, base.state[0].derivative(), km.Velocity("other")]
+    p = (base.motion() @ km.point3(0.1, 0, 0))[:2]
+    wrt = [base.wheels[0], base.wheels[1], base.dofs()[0].derivative(), km.Velocity("other")]
     j = km.jacobian(p, wrt)
     assert j.shape == (2, 4)
-    vals = {s: 0.0 for s in base.state}
+    vals = {s: 0.0 for s in base.dofs()}
     expected = np.array([[R / 2, R / 2, 1, 0], [-0.1 * R / L, 0.1 * R / L, 0, 0]])
     np.testing.assert_allclose(evaluate(j, vals), expected, atol=1e-12)
     plain = km.jacobian(km.vector([x * y, km.sin(x)]), [km.Velocity("x"), km.Velocity("y")])
@@ -235,12 +235,12 @@ def test_substitution_grounds_and_partially_assigns():
 
 
 def test_substitution_reaches_into_custom_entries(base):
-    x_, _, th = base.state
-    moved = km.subs(base.x, {th: 0.0})
+    x_, _, th = base.dofs()
+    moved = km.subs(base.coordinates()[0], {th: 0.0})
     g = km.gradient(moved)
-    assert evaluate(g[base.wheel_left], {x_: 0.0})[0, 0] == pytest.approx(R / 2)
+    assert evaluate(g[base.wheels[0]], {x_: 0.0})[0, 0] == pytest.approx(R / 2)
     # the original is untouched
-    assert km.free_symbols(km.gradient(base.x)[base.wheel_left]) == {th}
+    assert km.free_symbols(km.gradient(base.coordinates()[0])[base.wheels[0]]) == {th}
 
 
 def test_foreign_casadi_symbols_are_reported_by_name():

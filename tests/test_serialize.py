@@ -61,9 +61,9 @@ def test_structures_of_expressions_round_trip():
 
 def test_augmented_gradients_survive_a_round_trip():
     base = diff_drive_base("rt")
-    p = (base.pose @ km.point3(0.2, 0.1, 0.0))[0]
+    p = (base.motion() @ km.point3(0.2, 0.1, 0.0))[0]
     back = round_trip({"p": p, "grad": {k.name: v for k, v in km.gradient(p).items()}})
-    vals = {s: 0.3 for s in base.state}
+    vals = {s: 0.3 for s in base.dofs()}
     for key, entry in km.gradient(p).items():
         np.testing.assert_allclose(
             evaluate(km.gradient(back["p"])[key], vals), evaluate(entry, vals), atol=1e-14

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import KineverseError
+from ._urdf import add_commands
 
 
 def _demo_diffdrive(args: argparse.Namespace) -> int:
@@ -55,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     dd.add_argument("--dt", type=float, default=0.1, help="time step in s (default: %(default)s)")
     dd.set_defaults(run=_demo_diffdrive)
+    add_commands(commands)
     return parser
 
 

@@ -1,20 +1,21 @@
 """Fig. 4.11 of the thesis: a differential-drive base driven by constant wheel velocities.
 
-The base pose (x, y, θ) carries augmented gradients with extra entries for the wheel
-velocities (DESIGN §4): ∇x = {ẋ: 1, ω_l: r/2 cos θ, ω_r: r/2 cos θ}, ∇y likewise with
-sin θ, ∇θ = {θ̇: 1, ω_l: −r/L, ω_r: r/L}. The tangent of the pose is compiled once and
-integrated (classic Runge–Kutta, 4th order) for each wheel command, from the origin.
+The base pose (x, y, θ) of a :class:`~kineverse.kinematics.DiffDriveJoint` carries
+augmented gradients with extra entries for the wheel velocities (DESIGN §4):
+∇x = {ẋ: 1, ω_l: r/2 cos θ, ω_r: r/2 cos θ}, ∇y likewise with sin θ,
+∇θ = {θ̇: 1, ω_l: −r/L, ω_r: r/L}. The tangent of the pose is compiled once and integrated
+(classic Runge–Kutta, 4th order) for each wheel command, from the origin.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .. import math as km
+from ..kinematics import DiffDriveJoint
 
 #: Wheel radius r [m] and wheel separation L [m] of the thesis' example.
 WHEEL_RADIUS = 0.05
@@ -30,37 +31,12 @@ COMMANDS: tuple[tuple[float, float], ...] = (
 )
 
 
-@dataclass(frozen=True)
-class DiffDriveBase:
-    """The symbolic pose of a differential-drive base named ``name``."""
-
-    x: km.Expr
-    y: km.Expr
-    theta: km.Expr
-    wheel_left: km.Symbol
-    wheel_right: km.Symbol
-    state: tuple[km.Symbol, km.Symbol, km.Symbol]
-
-    @property
-    def pose(self) -> km.Expr:
-        """T_world_base = T(x, y, 0) · Rz(θ)."""
-        return km.translation(self.x, self.y, 0) @ km.rotation_z(self.theta)
-
-
 def diff_drive_base(
     name: str = "base", *, radius: float = WHEEL_RADIUS, separation: float = WHEEL_SEPARATION
-) -> DiffDriveBase:
-    """Build the base pose with wheel-velocity extra entries in its gradients."""
-    x, y, th = (km.Position(f"{name}/{n}") for n in ("x", "y", "theta"))
-    wl, wr = km.Velocity(f"{name}/wheel_left"), km.Velocity(f"{name}/wheel_right")
-    half = radius / 2
-    return DiffDriveBase(
-        x=km.augment(x, {wl: half * km.cos(th), wr: half * km.cos(th)}),
-        y=km.augment(y, {wl: half * km.sin(th), wr: half * km.sin(th)}),
-        theta=km.augment(th, {wl: -radius / separation, wr: radius / separation}),
-        wheel_left=wl,
-        wheel_right=wr,
-        state=(x, y, th),
+) -> DiffDriveJoint:
+    """A differential-drive joint from ``world`` to ``<name>/link`` (the kinematics layer's)."""
+    return DiffDriveJoint(
+        f"{name}/joint", "world", f"{name}/link", wheel_radius=radius, wheel_separation=separation
     )
 
 
@@ -78,8 +54,9 @@ def simulate(
         An array (len(commands), steps + 1, 3) of (x, y, θ), starting at the origin.
     """
     base = diff_drive_base(radius=radius, separation=separation)
-    tangent = km.vstack([km.tangent(e) for e in (base.x, base.y, base.theta)])
-    args = [*base.state, *(s.derivative() for s in base.state), base.wheel_left, base.wheel_right]
+    state = base.dofs()
+    tangent = km.vstack([km.tangent(e) for e in base.coordinates()])
+    args = [*state, *(s.derivative() for s in state), *base.wheels]
     rate = km.compile(tangent, args)
     out = np.zeros((len(commands), steps + 1, 3))
     for i, (wl, wr) in enumerate(commands):

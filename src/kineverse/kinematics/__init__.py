@@ -36,5 +36,6 @@ from ._urdf_read import load_urdf as load_urdf
 from ._urdf_read import parse_urdf as parse_urdf
 from ._urdf_read import urdf_operations as urdf_operations
 from ._urdf_write import to_urdf as to_urdf
+from ._urdf_write import urdf_type as urdf_type
 
 __all__ = [name for name in dir() if not name.startswith("_")]

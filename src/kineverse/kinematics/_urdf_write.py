@@ -21,7 +21,7 @@ from ._joints import (
 )
 from ._types import ArticulatedObject, Box, Cylinder, Mesh, RigidBody, Shape, Sphere
 
-__all__ = ["to_urdf"]
+__all__ = ["to_urdf", "urdf_type"]
 
 # exact classes only: a subclass (a screw joint is a kind of revolute one) is not URDF
 _TYPES: dict[type, str] = {
@@ -32,6 +32,11 @@ _TYPES: dict[type, str] = {
     FloatingJoint: "floating",
     PlanarJoint: "planar",
 }
+
+
+def urdf_type(joint: Joint) -> str | None:
+    """The URDF type name of ``joint`` ("revolute", ...), None if URDF cannot express it."""
+    return _TYPES.get(type(joint))
 
 
 def _num(x: float) -> str:
@@ -108,7 +113,7 @@ def _link_name(path: Path, prefix: Path, what: str) -> str:
 
 def _joint(robot: ET.Element, name: str, joint: Joint, prefix: Path) -> None:
     what = f"joint {name!r}"
-    jtype = _TYPES.get(type(joint))
+    jtype = urdf_type(joint)
     if jtype is None:
         raise UrdfError(
             f"{what}: a {type(joint).__name__} cannot be expressed in URDF "

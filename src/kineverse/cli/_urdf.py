@@ -1,0 +1,197 @@
+"""``kineverse inspect`` and ``kineverse fk``: URDF tools of the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import warnings
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from ..errors import KineverseError
+from ..kinematics import ArticulatedObject, ForwardKinematics, load_urdf, urdf_type
+from ..model import Model, Path, unescape_part
+
+
+def _packages(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, directory = item.partition("=")
+        if not sep or not name or not directory:
+            raise KineverseError(f"--package expects NAME=DIR, got {item!r}")
+        out[name] = directory
+    return out
+
+
+def _load(args: argparse.Namespace) -> tuple[Model, Path, list[str]]:
+    model = Model()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        path = load_urdf(model, args.file, prefix="robot", packages=_packages(args.package))
+    return model, path, [str(w.message) for w in caught]
+
+
+def _limits(joint: Any) -> dict[str, float | None]:
+    lim = getattr(joint, "limits", None)
+    if lim is None:
+        return {}
+    return {"lower": lim.lower, "upper": lim.upper, "velocity": lim.velocity, "effort": lim.effort}
+
+
+def describe(model: Model, path: Path) -> dict[str, Any]:
+    """What ``kineverse inspect`` reports, as a dict."""
+    obj: ArticulatedObject = model.get(path)
+    types = {j: urdf_type(joint) or type(joint).__name__ for j, joint in obj.joints.items()}
+    children: dict[str, list[str]] = {}
+    for name, joint in obj.joints.items():
+        children.setdefault(joint.parent.name, []).append(name)
+    mimics = {
+        unescape_part(n): {
+            "follows": unescape_part(Path(j.mimic.joint).name),
+            "multiplier": j.mimic.multiplier,
+            "offset": j.mimic.offset,
+        }
+        for n, j in obj.joints.items()
+        if getattr(j, "mimic", None) is not None
+    }
+    dofs = [s for j in obj.joints.values() for s in j.dofs()]
+    return {
+        "robot": obj.name,
+        "root": unescape_part(obj.root),
+        "links": len(obj.links),
+        "joints": len(obj.joints),
+        "joints_by_type": dict(sorted(Counter(types.values()).items())),
+        "dof": len(dofs),
+        "mimic": mimics,
+        "limits": {
+            unescape_part(n): {"type": types[n], **_limits(j)}
+            for n, j in obj.joints.items()
+            if j.dofs()
+        },
+        "tree": {
+            unescape_part(p): [unescape_part(obj.joints[c].child.name) for c in cs]
+            for p, cs in children.items()
+        },
+    }
+
+
+def _fmt(v: float | None) -> str:
+    return "-" if v is None else f"{v:.4g}"
+
+
+def run_inspect(args: argparse.Namespace) -> int:
+    model, path, notes = _load(args)
+    info = describe(model, path)
+    if args.json:
+        print(json.dumps({**info, "warnings": notes}, indent=2))
+        return 0
+    print(f"robot: {info['robot']}   root link: {info['root']}")
+    by_type = ", ".join(f"{n} {t}" for t, n in info["joints_by_type"].items())
+    print(f"links: {info['links']}   joints: {info['joints']} ({by_type})   DoF: {info['dof']}")
+    if info["mimic"]:
+        print("mimic joints:")
+        for name, m in info["mimic"].items():
+            print(f"  {name} = {m['multiplier']:g} · {m['follows']} + {m['offset']:g}")
+    if info["limits"]:
+        print(f"{'joint':<36} {'type':<11} {'lower':>9} {'upper':>9} {'velocity':>9} {'effort':>9}")
+        for name, lim in info["limits"].items():
+            print(
+                f"{name:<36} {lim['type']:<11} {_fmt(lim.get('lower')):>9} "
+                f"{_fmt(lim.get('upper')):>9} {_fmt(lim.get('velocity')):>9} "
+                f"{_fmt(lim.get('effort')):>9}"
+            )
+    print("tree:")
+
+    def show(link: str, depth: int) -> None:
+        print("  " * (depth + 1) + link)
+        for child in info["tree"].get(link, []):
+            show(child, depth + 1)
+
+    show(info["root"], 0)
+    for note in notes:
+        print(f"warning: {note}")
+    return 0
+
+
+def _assignments(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name:
+            raise KineverseError(f"--q expects JOINT=VALUE with a number, got {item!r}")
+    return out
+
+
+def run_fk(args: argparse.Namespace) -> int:
+    model, path, notes = _load(args)
+    obj: ArticulatedObject = model.get(path)
+    values = _assignments(args.q)
+    for name in values:
+        joint = obj.joints.get(name)
+        if joint is not None and not joint.dofs():
+            raise KineverseError(
+                f"joint {name!r} has no own DoF (fixed or mimic joint); set "
+                "the joint it follows instead"
+            )
+    fk = ForwardKinematics(model, path, backend="casadi")
+    poses = fk.poses(fk.vector(values))
+    if args.json:
+        print(
+            json.dumps(
+                {"links": {unescape_part(k): np.round(v, 12).tolist() for k, v in poses.items()}}
+            )
+        )
+        return 0
+    with np.printoptions(precision=6, suppress=True):
+        for name, pose in poses.items():
+            print(unescape_part(name))
+            for row in pose:
+                print("  " + " ".join(f"{x:10.6f}" for x in row))
+    for note in notes:
+        print(f"warning: {note}")
+    return 0
+
+
+def add_commands(commands: Any) -> None:
+    """Register ``inspect`` and ``fk`` on the top-level subparsers."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("file", help="URDF or xacro file")
+    common.add_argument(
+        "--package",
+        action="append",
+        default=[],
+        metavar="NAME=DIR",
+        help="where package://NAME/ points (repeatable); otherwise "
+        "ROS_PACKAGE_PATH and the file's ancestors are searched",
+    )
+    common.add_argument("--json", action="store_true", help="print JSON")
+    inspect = commands.add_parser(
+        "inspect",
+        parents=[common],
+        help="summarise a URDF (like check_urdf)",
+        description="Load a URDF and print its root, links, joints by type, DoF, mimic "
+        "joints, limits and tree.",
+    )
+    inspect.set_defaults(run=run_inspect)
+    fk = commands.add_parser(
+        "fk",
+        parents=[common],
+        help="print every link's pose in the root frame",
+        description="Forward kinematics: every link's 4x4 pose T_root_link for the given "
+        "joint values (unspecified joints at 0). JSON: "
+        '{"links": {"<link>": [[...4 rows...]]}}.',
+    )
+    fk.add_argument(
+        "--q",
+        action="append",
+        default=[],
+        metavar="JOINT=VALUE",
+        help="a joint value in m or rad (repeatable)",
+    )
+    fk.set_defaults(run=run_fk)
