@@ -10,12 +10,13 @@ augmented gradients with extra entries for the wheel velocities (DESIGN §4):
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
+from pathlib import Path as FilePath
 
 import numpy as np
 
 from .. import math as km
 from ..kinematics import DiffDriveJoint
+from ..model import Path
 
 #: Wheel radius r [m] and wheel separation L [m] of the thesis' example.
 WHEEL_RADIUS = 0.05
@@ -36,7 +37,11 @@ def diff_drive_base(
 ) -> DiffDriveJoint:
     """A differential-drive joint from ``world`` to ``<name>/link`` (the kinematics layer's)."""
     return DiffDriveJoint(
-        f"{name}/joint", "world", f"{name}/link", wheel_radius=radius, wheel_separation=separation
+        f"{name}/joint",
+        Path("world"),
+        Path(f"{name}/link"),
+        wheel_radius=radius,
+        wheel_separation=separation,
     )
 
 
@@ -78,7 +83,9 @@ def simulate(
     return out
 
 
-def plot(trajectories: np.ndarray, commands: Sequence[tuple[float, float]], out: Path) -> Path:
+def plot(
+    trajectories: np.ndarray, commands: Sequence[tuple[float, float]], out: FilePath
+) -> FilePath:
     """Draw the trajectories (with start and end headings) into a PNG file."""
     import matplotlib
 
@@ -109,10 +116,10 @@ def plot(trajectories: np.ndarray, commands: Sequence[tuple[float, float]], out:
     return out
 
 
-def main(out: str | Path = "diffdrive.png", *, steps: int = 100, dt: float = 0.1) -> dict:
+def main(out: str | FilePath = "diffdrive.png", *, steps: int = 100, dt: float = 0.1) -> dict:
     """Simulate the six commands, write the figure and return a summary."""
     trajectories = simulate(COMMANDS, steps=steps, dt=dt)
-    path = plot(trajectories, COMMANDS, Path(out))
+    path = plot(trajectories, COMMANDS, FilePath(out))
     return {
         "figure": str(path),
         "final_poses": {
