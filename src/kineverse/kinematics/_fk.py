@@ -79,9 +79,12 @@ class ForwardKinematics:
         """All poses for one configuration: an array (n_links, 4, 4)."""
         return self.function(q)
 
-    def batch(self, qs: Any) -> np.ndarray:
-        """Poses for N configurations (rows of ``qs``): an array (N, n_links, 4, 4)."""
-        return self.function.batch(qs)
+    def batch(self, qs: Any, *, out: np.ndarray | None = None) -> np.ndarray:
+        """Poses for N configurations (rows of ``qs``): an array (N, n_links, 4, 4).
+
+        ``out``: an (N, n_links · 16) float64 buffer to fill (see CompiledFunction.batch).
+        """
+        return self.function.batch(qs, out=out)
 
     def poses(self, q: Any) -> dict[str, np.ndarray]:
         """{link name: T_root_link} for one configuration."""

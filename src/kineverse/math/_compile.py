@@ -71,6 +71,16 @@ def _flatten_outputs(outputs: Any) -> tuple[list[Expr], Any]:
     return [as_expr(outputs)], ("single", None)
 
 
+def _whole_shape(layout: Any, shapes: list[tuple[int, int]]) -> tuple[int, ...] | None:
+    """The result shape when the outputs are one array over the whole buffer, else None."""
+    kind, info = layout
+    if kind == "single":
+        return _out_shape(shapes[0])
+    if kind == "stack" and info:
+        return (info, *_out_shape(shapes[0]))
+    return None
+
+
 def _out_shape(shape: tuple[int, int]) -> tuple[int, ...]:
     rows, cols = shape
     if (rows, cols) == (1, 1):
@@ -112,6 +122,7 @@ class CompiledFunction:
         self.n_out = self._offsets[-1]
         self._arg_shape = (len(args),)
         self._finish = self._make_finish()
+        self._whole_shape = _whole_shape(layout, self._shapes)
         self._bind()
 
     # -- backends --------------------------------------------------------------------------------
@@ -182,16 +193,31 @@ class CompiledFunction:
         else:
             self._in[:] = self._vector(x)
         self._run()
+        if self._whole_shape is not None:  # one array covering the whole buffer
+            return self._out.reshape(self._whole_shape).copy()
         return self._finish(self._out.copy(), ())
 
-    def batch(self, xs: Any) -> Any:
-        """Evaluate N configurations, the rows of ``xs`` (N × len(args)), in one call."""
+    def batch(self, xs: Any, *, out: np.ndarray | None = None) -> Any:
+        """Evaluate N configurations, the rows of ``xs`` (N × len(args)), in one call.
+
+        ``out`` (float64, C-contiguous, N × :attr:`n_out`) is filled instead of a new
+        array; reusing it saves the page faults of a fresh large allocation.
+        """
         arr = np.ascontiguousarray(xs, dtype=float)
         if arr.ndim != 2 or arr.shape[1] != len(self.args):
             raise CompileError(
                 f"batch expects an array of shape (N, {len(self.args)}), got {arr.shape}"
             )
-        out = np.empty((arr.shape[0], self.n_out))
+        if out is None:
+            out = np.empty((arr.shape[0], self.n_out))
+        elif (
+            out.dtype != np.float64
+            or not out.flags.c_contiguous
+            or out.shape != (arr.shape[0], self.n_out)
+        ):
+            raise CompileError(
+                f"out must be a C-contiguous float64 array of shape ({arr.shape[0]}, {self.n_out})"
+            )
         if arr.shape[0]:
             self._batch_into(arr, out)
         return self._finish(out, (arr.shape[0],))
