@@ -4,8 +4,8 @@ logic, spatial types, compilation and serialization (DESIGN §2).
 It depends on casadi and numpy only.
 """
 
+from ._codegen import cache_dir as cache_dir
 from ._compile import CompiledFunction as CompiledFunction
-from ._compile import cache_dir as cache_dir
 from ._compile import compile as compile
 from ._expr import CustomNode as CustomNode
 from ._expr import Expr as Expr

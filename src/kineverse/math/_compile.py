@@ -15,14 +15,7 @@ Two backends:
 
 from __future__ import annotations
 
-import ctypes
 import functools
-import hashlib
-import os
-import shutil
-import subprocess
-import tempfile
-import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -31,22 +24,15 @@ import casadi as ca
 import numpy as np
 
 from ..errors import CompileError
+from ._codegen import build_library, load_library
 from ._expr import Expr, as_expr
 from ._gradient import free_symbols
 from ._symbols import Symbol
 
-__all__ = ["CompiledFunction", "cache_dir", "compile"]
+__all__ = ["CompiledFunction", "compile"]
 
 Backend = Literal["casadi", "c"]
 _CHUNK = 64  # configurations per mapped CasADi call in the interpreted batch path
-
-
-def cache_dir() -> Path:
-    """Where compiled libraries are cached: ``$KINEVERSE_CACHE_DIR`` or ``~/.cache/kineverse``."""
-    root = os.environ.get("KINEVERSE_CACHE_DIR") or os.path.join(
-        os.path.expanduser("~"), ".cache", "kineverse"
-    )
-    return Path(root) / "codegen"
 
 
 def _flatten_outputs(outputs: Any) -> tuple[list[Expr], Any]:
@@ -130,12 +116,9 @@ class CompiledFunction:
         # Persistent argument/result buffers: a call copies in, runs, copies out.
         self._in = np.zeros(len(self.args))
         self._out = np.zeros(self.n_out)
+        self._fast: Any = None
         if self.library is not None:
-            lib = ctypes.CDLL(str(self.library))
-            vp = ctypes.c_void_p
-            lib.kv_eval.argtypes = [vp, vp, vp]
-            lib.kv_eval_batch.argtypes = [vp, vp, ctypes.c_long, vp]
-            lib.kv_eval.restype = lib.kv_eval_batch.restype = ctypes.c_int
+            lib, self._fast = load_library(self.library)
             self._work = np.zeros(max(1, self._function.sz_w() + 8))
             self._lib = lib
             self._c_batch = lib.kv_eval_batch
@@ -188,6 +171,11 @@ class CompiledFunction:
         return vec
 
     def __call__(self, x: Any = ()) -> Any:
+        if self._fast is not None and self._whole_shape is not None:
+            try:  # the C entry point reads float64 buffers directly
+                return self._fast(x, self._whole_shape)
+            except TypeError:
+                pass  # not a float64 vector of the right length: convert below
         if type(x) is np.ndarray and x.shape == self._arg_shape:
             np.copyto(self._in, x)
         else:
@@ -307,84 +295,9 @@ def compile(
     function = ca.Function(name, [x], [out], ["x"], ["y"])
     library = None
     if backend == "c":
-        library = _build_library(function)
+        library = build_library(function)
         if library is None:
             backend = "casadi"
     elif backend != "casadi":
         raise CompileError(f"unknown backend {backend!r}; choose 'casadi' or 'c'")
     return CompiledFunction(exprs, layout, args, backend, function, library)
-
-
-_DRIVER = """
-/* kineverse driver: single and batched evaluation with caller-provided work memory */
-int kv_eval(const casadi_real* x, casadi_real* y, casadi_real* w) {
-  const casadi_real* arg[%(sz_arg)d]; casadi_real* res[%(sz_res)d];
-  casadi_int iw[%(sz_iw)d + 1];
-  arg[0] = x; res[0] = y;
-  return %(fname)s(arg, res, iw, w, 0);
-}
-int kv_eval_batch(const casadi_real* x, casadi_real* y, long n, casadi_real* w) {
-  const casadi_real* arg[%(sz_arg)d]; casadi_real* res[%(sz_res)d];
-  casadi_int iw[%(sz_iw)d + 1];
-  long i; int flag = 0;
-  for (i = 0; i < n; ++i) {
-    arg[0] = x + i * %(n_in)d; res[0] = y + i * %(n_out)d;
-    flag |= %(fname)s(arg, res, iw, w, 0);
-  }
-  return flag;
-}
-"""
-
-
-def _build_library(function: ca.Function) -> Path | None:
-    """Generate C for ``function``, compile it (cached by source hash) and return the .so."""
-    compiler = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        warnings.warn(
-            "no C compiler found (set CC); using the interpreted backend",
-            RuntimeWarning,
-            stacklevel=3,
-        )
-        return None
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator("kv_gen.c", {"with_header": False, "prefix": "kvgen_"})
-        gen.add(function)
-        gen.generate(tmp + os.sep)
-        source = Path(tmp, "kv_gen.c").read_text()
-    source += _DRIVER % {
-        "fname": function.name(),
-        "sz_arg": max(1, function.sz_arg()),
-        "sz_res": max(1, function.sz_res()),
-        "sz_iw": function.sz_iw(),
-        "n_in": function.nnz_in(0),
-        "n_out": function.nnz_out(0),
-    }
-    flags = ["-O2", "-shared", "-fPIC"]
-    key = source + " ".join(flags) + ca.CasadiMeta.version()
-    digest = hashlib.sha256(key.encode()).hexdigest()
-    target_dir = cache_dir()
-    target = target_dir / f"kv_{digest[:32]}.so"
-    if target.exists():
-        return target
-    try:
-        target_dir.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=target_dir) as tmp:
-            src = Path(tmp, "f.c")
-            src.write_text(source)
-            lib = Path(tmp, "f.so")
-            subprocess.run(
-                [compiler, *flags, "-o", str(lib), str(src), "-lm"],
-                check=True,
-                capture_output=True,
-                text=True,
-            )
-            os.replace(lib, target)  # atomic: concurrent builders never see a partial file
-    except (OSError, subprocess.CalledProcessError) as exc:
-        detail = getattr(exc, "stderr", "") or str(exc)
-        warnings.warn(
-            f"C compilation failed, using the interpreted backend: {detail[:500]}",
-            RuntimeWarning,
-            stacklevel=3,
-        )
-        return None
-    return target
