@@ -87,6 +87,26 @@ def pinocchio_q(pm, obj, values: dict) -> np.ndarray:
     return q
 
 
+def graph_sizes(obj, fk: ForwardKinematics) -> dict:
+    """Instructions of the compiled poses: shared tree prefixes versus every link's chain
+    built separately from the root (CasADi does no common-subexpression elimination)."""
+    joint_of = {j.child.name: j for j in obj.joints.values()}
+
+    def chain(link: str):
+        joints = []
+        while link in joint_of:
+            joints.append(joint_of[link])
+            link = joint_of[link].parent.name
+        pose = np.eye(4)
+        for joint in reversed(joints):
+            pose = pose @ joint.transform()  # fresh expressions for every link
+        return pose
+
+    separate = km.compile([chain(name) for name in fk.links], fk.symbols)
+    return {"shared_prefixes": fk.function._function.n_instructions(),
+            "separate_chains": separate._function.n_instructions()}
+
+
 def kv_lite(urdf: pathlib.Path, ee: str, venv: pathlib.Path) -> dict:
     python = venv / "bin" / "python"
     try:
@@ -195,6 +215,7 @@ def main() -> None:
             fk_us["kv_lite_error"] = peer["error"]
 
     report = {
+        "graph_instructions": graph_sizes(obj, fk),
         "robot": args.robot,
         "links": len(fk.links),
         "dof": len(fk.symbols),
@@ -209,7 +230,6 @@ def main() -> None:
         },
         "build_s": {"cold": cold, "cached": cached},
         "max_abs_error_vs_pinocchio": error,
-        "instructions": fk.function._function.n_instructions(),
     }
     print(json.dumps(report) if args.json else json.dumps(report, indent=2))
 

@@ -47,8 +47,8 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
-def test_documentation_examples_run(doc, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+def test_documentation_examples_run(doc, monkeypatch):
+    monkeypatch.chdir(ROOT)  # examples use paths relative to the project root, like the README
     for i, block in enumerate(python_blocks(doc)):
         namespace = {"__name__": f"doc_example_{i}"}
         exec(compile(block, f"{doc.name}[{i}]", "exec"), namespace)
