@@ -134,7 +134,7 @@ class _Reader:
                 warnings.warn(
                     message + " — the visual is kept but cannot be drawn",
                     RuntimeWarning,
-                    stacklevel=4,
+                    stacklevel=6,
                 )
             return Mesh(str(path) if path is not None else uri, scale, uri)  # type: ignore[arg-type]
         raise UrdfError(f"{where}: unknown geometry <{g.tag}>", element=where)
@@ -292,7 +292,7 @@ def parse_urdf(
                 f"joint {spec.name!r}: <mimic> names unknown joint "
                 f"{spec.mimic[0]!r}; the joint is made independent",
                 RuntimeWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
             spec.mimic = None
     roots = [n for n in links if n not in parent_of]
