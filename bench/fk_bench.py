@@ -103,8 +103,10 @@ def graph_sizes(obj, fk: ForwardKinematics) -> dict:
         return pose
 
     separate = km.compile([chain(name) for name in fk.links], fk.symbols)
-    return {"shared_prefixes": fk.function._function.n_instructions(),
-            "separate_chains": separate._function.n_instructions()}
+    return {
+        "shared_prefixes": fk.function._function.n_instructions(),
+        "separate_chains": separate._function.n_instructions(),
+    }
 
 
 def kv_lite(urdf: pathlib.Path, ee: str, venv: pathlib.Path) -> dict:

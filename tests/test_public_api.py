@@ -7,6 +7,7 @@ import sys
 import pytest
 
 import kineverse
+import kineverse.geometry as kgeo
 import kineverse.kinematics as kkin
 import kineverse.math as km
 import kineverse.model as kmodel
@@ -14,7 +15,7 @@ import kineverse.model as kmodel
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("module", [kineverse, km, kmodel, kkin, kineverse.errors])
+@pytest.mark.parametrize("module", [kineverse, km, kmodel, kkin, kgeo, kineverse.errors])
 def test_every_exported_name_exists(module):
     for name in module.__all__:
         assert getattr(module, name) is not None, name

@@ -23,6 +23,7 @@ from ._joints import ScrewJoint as ScrewJoint
 from ._packages import PackageResolver as PackageResolver
 from ._types import ArticulatedObject as ArticulatedObject
 from ._types import Box as Box
+from ._types import Capsule as Capsule
 from ._types import Cylinder as Cylinder
 from ._types import Frame as Frame
 from ._types import Geometry as Geometry

@@ -65,7 +65,12 @@ class PackageResolver:
         return None
 
     def resolve(self, uri: str) -> FilePath | None:
-        """The local path of ``uri`` (None if its package is unknown); existence unchecked."""
+        """The absolute local path of ``uri`` (None if its package is unknown); existence
+        unchecked."""
+        path = self._resolve(uri)
+        return None if path is None else FilePath(os.path.abspath(path))
+
+    def _resolve(self, uri: str) -> FilePath | None:
         if uri.startswith("package://"):
             rest = uri[len("package://") :]
             name, _, inner = rest.partition("/")

@@ -15,6 +15,7 @@ from ..model import DEFAULT_REGISTRY, Path
 __all__ = [
     "ArticulatedObject",
     "Box",
+    "Capsule",
     "Cylinder",
     "Frame",
     "Geometry",
@@ -56,6 +57,17 @@ class Cylinder(Geometry):
 
     def __post_init__(self) -> None:
         _positive("cylinder", radius=self.radius, length=self.length)
+
+
+@dataclass(frozen=True)
+class Capsule(Geometry):
+    """A capsule along its z axis: a cylinder of ``length`` with hemispherical caps [m]."""
+
+    radius: float
+    length: float
+
+    def __post_init__(self) -> None:
+        _positive("capsule", radius=self.radius, length=self.length)
 
 
 @dataclass(frozen=True)
@@ -135,5 +147,16 @@ class ArticulatedObject:
     root: str = ""
 
 
-for _cls in (Box, Cylinder, Sphere, Mesh, Shape, Inertial, Frame, RigidBody, ArticulatedObject):
+for _cls in (
+    Box,
+    Capsule,
+    Cylinder,
+    Sphere,
+    Mesh,
+    Shape,
+    Inertial,
+    Frame,
+    RigidBody,
+    ArticulatedObject,
+):
     DEFAULT_REGISTRY.add_type(_cls)
