@@ -86,3 +86,11 @@ def test_fk_rejects_unknown_and_mimic_joints_with_a_helpful_message(capsys):
     assert "mimic" in capsys.readouterr().err
     assert main(["fk", "/no/such.urdf"]) == 1
     assert "no such URDF file" in capsys.readouterr().err
+
+
+def test_demo_lockbox_writes_the_plot(tmp_path, capsys):
+    out = tmp_path / "lockbox.png"
+    assert main(["demo", "lockbox", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert out.exists() and summary["reason"] == "goals met"
+    assert len(summary["goals"]) == 6

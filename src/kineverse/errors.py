@@ -15,6 +15,7 @@ __all__ = [
     "KineverseError",
     "OperationError",
     "PathError",
+    "QPError",
     "SerializationError",
     "ShapeError",
     "SymbolError",
@@ -106,3 +107,15 @@ class UrdfError(KineverseError, ValueError):
     def __init__(self, message: str, *, element: str | None = None) -> None:
         super().__init__(message)
         self.element = element
+
+
+class QPError(KineverseError):
+    """A QP could not be solved: ``status`` is the solver's exit flag, ``rows`` the names
+    of the constraints at fault (bounds that cross, where known)."""
+
+    def __init__(
+        self, message: str, *, status: int | None = None, rows: tuple[str, ...] = ()
+    ) -> None:
+        super().__init__(message)
+        self.status = status
+        self.rows = rows

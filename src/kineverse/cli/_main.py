@@ -29,6 +29,25 @@ def _demo_diffdrive(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo_lockbox(args: argparse.Namespace) -> int:
+    try:
+        import daqp  # noqa: F401
+        import matplotlib  # noqa: F401
+    except ImportError:
+        print(
+            "kineverse demo lockbox needs daqp and matplotlib: "
+            "pip install 'kineverse[motion,plot]'",
+            file=sys.stderr,
+        )
+        return 2
+    from ..demos import lockbox
+
+    summary = lockbox.main(args.out, dt=args.dt, iterations=args.iterations)
+    print(json.dumps(summary))
+    print(f"wrote {summary['figure']}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="kineverse",
@@ -56,6 +75,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     dd.add_argument("--dt", type=float, default=0.1, help="time step in s (default: %(default)s)")
     dd.set_defaults(run=_demo_diffdrive)
+    lb = demos.add_parser(
+        "lockbox",
+        help="thesis §4.2.1: explore the locks from the goal a = 1.2 and open the box",
+        description="Build the lockbox model, generate the goal set from a = 1.2 with the "
+        "exploration algorithm, run the QP controller and plot positions and "
+        "lock values over the iterations.",
+    )
+    lb.add_argument("--out", default="lockbox.png", help="PNG file to write (default: %(default)s)")
+    lb.add_argument(
+        "--dt",
+        type=float,
+        default=0.19,
+        help="time step in s (default: %(default)s, as the thesis' code)",
+    )
+    lb.add_argument(
+        "--iterations", type=int, default=200, help="iteration limit (default: %(default)s)"
+    )
+    lb.set_defaults(run=_demo_lockbox)
     add_commands(commands)
     return parser
 

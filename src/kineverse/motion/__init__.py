@@ -1,0 +1,14 @@
+"""The motion layer: the QP controller, the integrator and recorders, lock exploration
+(DESIGN §5). Needs daqp (and matplotlib for plots)."""
+
+from ._explore import explore_goals as explore_goals
+from ._integrator import Integrator as Integrator
+from ._integrator import Recorder as Recorder
+from ._integrator import RunResult as RunResult
+from ._integrator import run as run
+from ._qp import ControlledValue as ControlledValue
+from ._qp import QPController as QPController
+from ._qp import SoftConstraint as SoftConstraint
+from ._qp import collect_problem as collect_problem
+
+__all__ = [name for name in dir() if not name.startswith("_")]
