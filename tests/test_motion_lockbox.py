@@ -110,3 +110,32 @@ def test_the_case_the_thesis_could_not_solve():
     _, result, rec = lockbox.solve(dt=0.19, iterations=300, unsolvable=True)
     assert result.reason == "goals met"
     assert rec.data["B"][-1] == pytest.approx(0.0) and rec.data["b"][-1] > 0.4
+
+
+@pytest.mark.parametrize("solver", ["daqp", "proxsuite", "osqp"])
+def test_every_solver_opens_the_lockbox(solver):
+    m = lockbox.lockbox_model()
+    s = lockbox.symbols()
+    cons = m.constraints_affecting([*s.values(), *(x.derivative() for x in s.values())])
+    state = {x: 0.0 for x in s.values()}
+    from kineverse.motion import explore_goals
+
+    goals = explore_goals(SoftConstraint("a = 1.2", 1.2, 1.2, s["a"], 1.0), cons, state)
+    ctrl = QPController(
+        [ControlledValue(x.derivative(), weight=0.01) for x in s.values()],
+        cons,
+        goals,
+        dt=0.19,
+        solver=solver,
+        backend="casadi",
+    )
+    result = run(ctrl, state, iterations=200)
+    assert result.reason == "goals met"
+    assert result.state[s["a"]] == pytest.approx(1.2, abs=1e-3)
+
+
+def test_unknown_solvers_are_named():
+    q = km.Position("qp/s")
+    ctrl = QPController([ControlledValue(q.derivative())], {}, [], solver="cplex")
+    with pytest.raises(QPError, match="unknown QP solver 'cplex'"):
+        ctrl.solve({q: 0.0})

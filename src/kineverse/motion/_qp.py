@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -27,6 +27,7 @@ import numpy as np
 from .. import math as km
 from ..errors import QPError
 from ..model import Constraint
+from ._solvers import make_solver
 
 __all__ = ["ControlledValue", "QPController", "SoftConstraint", "collect_problem"]
 
@@ -76,12 +77,16 @@ class QPController:
         constraints: hard constraints by name (e.g. ``model.constraints_affecting(...)``).
         soft: soft constraints (goals).
         dt: the time step Δt [s].
+        solver: ``"daqp"`` (default), ``"proxsuite"`` or ``"osqp"``.
+        backend: how the matrices are compiled (C by default, cached on disk).
     """
 
     controlled: Sequence[ControlledValue]
     constraints: Mapping[Any, Constraint]
     soft: Sequence[SoftConstraint] = ()
     dt: float = 0.1
+    solver: str = "daqp"
+    backend: Literal["casadi", "c"] = "c"
     rows: list[str] = field(init=False)
     state_symbols: tuple[km.Symbol, ...] = field(init=False)
 
@@ -129,7 +134,7 @@ class QPController:
         for e in outputs.values():
             used |= km.free_symbols(e)
         self.state_symbols = tuple(sorted(used, key=lambda s: s.name))
-        self._function = km.compile(outputs, self.state_symbols)
+        self._function = km.compile(outputs, self.state_symbols, backend=self.backend)
         # how far each position-level soft goal is from being met (for the stopping rule)
         gaps = []
         for sc in self.soft:
@@ -144,7 +149,6 @@ class QPController:
         self._gap_args = tuple(sorted(goal_syms, key=lambda s: s.name))
         self._gaps = km.compile(km.vstack(gaps), self._gap_args) if gaps else None
         self._H = np.diag(np.asarray(weights, dtype=float))
-        self._f = np.zeros(n_u + n_s)
         self._n = n_u + n_s
         self._m = len(ordered)
         self._solver: Any = None
@@ -210,8 +214,6 @@ class QPController:
         Raises:
             QPError: with the solver status and the names of rows whose bounds cross.
         """
-        import daqp
-
         m = self.matrices(state)
         A = np.ascontiguousarray(m["A"].reshape(self._m, self._n))
         upper = np.concatenate([m["ub"].ravel(), m["uA"].ravel()])
@@ -225,17 +227,13 @@ class QPController:
             )
             bad = tuple(labels[i] for i in crossed)
             raise QPError(f"infeasible: lower > upper for {', '.join(bad)}", status=-1, rows=bad)
-        sense = np.zeros(len(upper), dtype=np.int32)
         if self._solver is None:
-            self._solver = daqp.Model()
-            self._solver.setup(self._H, self._f, A, upper, lower, sense)
-        else:
-            self._solver.update(A=A, bupper=upper, blower=lower)
-        x, _, status, _ = self._solver.solve()
-        if status < 0:
-            self._solver = None  # rebuild next time
+            self._solver = make_solver(self.solver)
+        x, status, ok = self._solver.solve(self._H, A, lower, upper)
+        if not ok:
+            self._solver = None  # start afresh next cycle
             raise QPError(
-                f"DAQP failed with exit flag {status}", status=int(status), rows=tuple(self.rows)
+                f"{self.solver} failed with status {status}", status=status, rows=tuple(self.rows)
             )
         x = np.asarray(x, dtype=float)
         self.last_slack = x[len(self.controlled) :]
