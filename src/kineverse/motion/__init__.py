@@ -6,6 +6,8 @@ from ._integrator import Integrator as Integrator
 from ._integrator import Recorder as Recorder
 from ._integrator import RunResult as RunResult
 from ._integrator import run as run
+from ._loops import ConfigurationSolver as ConfigurationSolver
+from ._loops import loop_closure as loop_closure
 from ._qp import ControlledValue as ControlledValue
 from ._qp import QPController as QPController
 from ._qp import SoftConstraint as SoftConstraint
