@@ -48,6 +48,15 @@ def _demo_lockbox(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo_gallery(args: argparse.Namespace) -> int:
+    from ..demos import gallery
+
+    summary = gallery.main(args.out, only=args.only)
+    print(json.dumps(summary))
+    failed = [n for n, r in summary["examples"].items() if not r["check"]]
+    return 1 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="kineverse",
@@ -93,6 +102,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--iterations", type=int, default=200, help="iteration limit (default: %(default)s)"
     )
     lb.set_defaults(run=_demo_lockbox)
+    gal = demos.add_parser(
+        "gallery",
+        help="Table 4.1: one example per capability, pictures and the capability table",
+        description="Build, check and draw every gallery example (needs the checkout's "
+        "../shared/data) and write table_4_1.md.",
+    )
+    gal.add_argument("--out", default="gallery", help="output directory (default: %(default)s)")
+    gal.add_argument(
+        "--only",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="run only this example (repeatable)",
+    )
+    gal.set_defaults(run=_demo_gallery)
     add_commands(commands)
     return parser
 

@@ -26,35 +26,36 @@ class Connect(Operation):
     transform. Tag it ``connect <parent> <child>``.
     """
 
-    joint: Path
-    parent: Path
-    child: Path
+    joint: PathLike
+    parent: PathLike
+    child: PathLike
 
     def __post_init__(self) -> None:
         for name in ("joint", "parent", "child"):
             object.__setattr__(self, name, Path(getattr(self, name)))
 
     def reads(self) -> tuple[Path, ...]:
-        return (self.joint, self.parent / "pose", self.child)
+        return (Path(self.joint), Path(self.parent) / "pose", Path(self.child))
 
     def writes(self) -> tuple[Path, ...]:
-        return (self.child,)
+        return (Path(self.child),)
 
     def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
         joint, parent_pose, child = (inputs[p] for p in self.reads())
+        parent, child_path = Path(self.parent), Path(self.child)
         if not isinstance(joint, Joint):
             raise OperationError(f"{self.joint} holds a {type(joint).__name__}, not a joint")
         if not isinstance(child, Frame):
             raise OperationError(f"{self.child} holds a {type(child).__name__}, not a frame")
-        if (joint.parent, joint.child) != (self.parent, self.child):
+        if (joint.parent, joint.child) != (parent, child_path):
             raise OperationError(
                 f"joint {self.joint} connects {joint.parent} to {joint.child}, not "
                 f"{self.parent} to {self.child}"
             )
         transform = joint.transform()
         return {
-            self.child: dataclasses.replace(
-                child, parent=self.parent, T_parent_frame=transform, pose=parent_pose @ transform
+            child_path: dataclasses.replace(
+                child, parent=parent, T_parent_frame=transform, pose=parent_pose @ transform
             )
         }
 

@@ -1,0 +1,379 @@
+"""The gallery of Table 4.1: one example per capability, each a model plus a picture.
+
+``kineverse demo gallery`` writes a PNG per example (frames drawn as a stick figure,
+matplotlib offscreen) and ``table_4_1.md``, the capability table, filled from the checks
+each example runs. Not yet here: the pitch/roll platform (eq. 4.2–4.4) and the faucet
+(eq. 4.10–4.11).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..kinematics import (
+    BallJoint,
+    Connect,
+    DiffDriveJoint,
+    Frame,
+    RevoluteJoint,
+    RigidBody,
+    ScrewJoint,
+    frames,
+    load_urdf,
+)
+from ..model import Create, Model, Path, SetConstraint
+from . import fourbar
+
+DATA = FilePath(__file__).resolve().parents[3].parent / "shared" / "data"
+
+
+@dataclass(frozen=True)
+class Example:
+    """A gallery entry: the capability it shows, whether URDF / the thesis' system could
+    express it, and a builder returning (model, state, check) — check() → bool."""
+
+    name: str
+    capability: str
+    urdf: bool
+    thesis: bool
+    build: Callable[[], tuple[Model, dict, Callable[[], bool]]]
+
+
+def _urdf(file: str, prefix: str) -> Model:
+    m = Model()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        load_urdf(m, DATA / file, prefix=prefix)
+    return m
+
+
+def _fk_close(m: Model, state: dict) -> bool:
+    return all(np.all(np.isfinite(_numeric(f.pose, state))) for f in frames(m).values())
+
+
+def fetch_chain() -> tuple[Model, dict, Callable[[], bool]]:
+    m = _urdf("kineverse_experiment_world/urdf/fetch_arm_no_gripper.urdf", "arm")
+    state = {s: 0.4 for f in frames(m).values() for s in _symbols(f.pose)}
+    return m, state, lambda: _fk_close(m, state)
+
+
+def fetch_tree() -> tuple[Model, dict, Callable[[], bool]]:
+    m = _urdf("kineverse_experiment_world/urdf/fetch_arm_head_torso_no_gripper.urdf", "fetch")
+    state = {s: 0.3 for f in frames(m).values() for s in _symbols(f.pose)}
+    return m, state, lambda: _fk_close(m, state)
+
+
+def gripper_mimic() -> tuple[Model, dict, Callable[[], bool]]:
+    m = _urdf("kineverse_experiment_world/urdf/fetch_gripper.urdf", "gripper")
+    obj = m.get("gripper")
+    dofs = [s for j in obj.joints.values() for s in j.dofs()]
+    state = {s: 0.03 for s in dofs}
+
+    def check() -> bool:  # one DoF drives both fingers
+        return (
+            len(dofs) == 1 and len({s for f in frames(m).values() for s in _symbols(f.pose)}) == 1
+        )
+
+    return m, state, check
+
+
+def fetch_diffdrive() -> tuple[Model, dict, Callable[[], bool]]:
+    m = _urdf("fetch_description/robots/fetch.urdf", "fetch")
+    m.insert_before("create fetch", "create world", Create("world", Frame()))
+    base = DiffDriveJoint(
+        "fetch/joints/base",
+        Path("world"),
+        Path("fetch/links/base_link"),
+        wheel_radius=0.06,
+        wheel_separation=0.3748,
+    )
+    with m.batch():
+        m.insert_after(
+            "create fetch/links/base_link",
+            "create fetch/joints/base",
+            Create("fetch/joints/base", base),
+        )
+        m.insert_after(
+            "create fetch/joints/base",
+            "connect world fetch/links/base_link",
+            Connect("fetch/joints/base", "world", "fetch/links/base_link"),
+        )
+    gripper = km.position_of(m.get("fetch/links/gripper_link/pose"))
+    state = {s: 0.2 for s in _symbols(gripper)}
+
+    def check() -> bool:  # eq. 4.9: wheels move the gripper in x and y, never in z
+        wl, _ = base.wheels
+        return wl in km.gradient(gripper[0]) and wl not in km.gradient(gripper[2])
+
+    return m, state, check
+
+
+def pr2() -> tuple[Model, dict, Callable[[], bool]]:
+    import sysconfig
+
+    root = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data"
+    m = Model()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        load_urdf(m, root / "robots/pr2_description/urdf/pr2.urdf", prefix="pr2")
+    state = {s: 0.1 for f in frames(m).values() for s in _symbols(f.pose)}
+    return m, state, lambda: _fk_close(m, state)
+
+
+#: crank radius r and connecting-rod length d of the crank-slider [m]
+CRANK_R, ROD_D = 0.05, 0.15
+
+
+def crank_slider() -> tuple[Model, dict, Callable[[], bool]]:
+    theta = km.Position("piston/crank")
+    pin = km.point3(CRANK_R * km.sin(theta), 0, CRANK_R * km.cos(theta))
+    height = CRANK_R * km.cos(theta) + km.sqrt(ROD_D**2 - (CRANK_R * km.sin(theta)) ** 2)
+    m = Model()
+    m.append("create piston", Create("piston", {"links": {}}))
+    m.append("crank", Create("piston/links/crank", RigidBody(pose=km.rotation_y(theta))))
+    m.append(
+        "pin",
+        Create(
+            "piston/links/pin",
+            RigidBody(
+                parent=Path("piston/links/crank"), pose=km.translation(pin[0], pin[1], pin[2])
+            ),
+        ),
+    )
+    m.append(
+        "piston",
+        Create(
+            "piston/links/piston",
+            RigidBody(parent=Path("piston/links/pin"), pose=km.translation(0, 0, height)),
+        ),
+    )
+
+    def check() -> bool:  # the rod keeps its length and the height has the closed form
+        for t in np.linspace(0, 2 * np.pi, 25):
+            s = {theta: t}
+            p = _numeric(m.get("piston/links/pin/pose"), s)[:3, 3]
+            h = _numeric(m.get("piston/links/piston/pose"), s)[:3, 3]
+            closed = CRANK_R * np.cos(t) + np.sqrt(ROD_D**2 - CRANK_R**2 * np.sin(t) ** 2)
+            if abs(np.linalg.norm(h - p) - ROD_D) > 1e-12 or abs(h[2] - closed) > 1e-12:
+                return False
+        return True
+
+    return m, {theta: 0.6}, check
+
+
+#: the compartment door: the handle unlocks the door beyond this angle [rad]
+UNLOCK = 0.6
+
+
+def locked_door() -> tuple[Model, dict, Callable[[], bool]]:
+    door, handle = km.Position("compartment/door"), km.Position("compartment/handle")
+    m = Model()
+    m.append("create", Create("compartment", {"links": {}, "joints": {}, "limits": {}}))
+    m.append("base", Create("compartment/links/body", RigidBody()))
+    for name in ("door", "handle"):
+        m.append(f"create {name}", Create(f"compartment/links/{name}", RigidBody()))
+    m.append(
+        "door joint",
+        Create(
+            "compartment/joints/door",
+            RevoluteJoint(
+                "compartment/door",
+                Path("compartment/links/body"),
+                Path("compartment/links/door"),
+                km.translation(0.2, 0, 0),
+                axis=(0, 0, 1),
+            ),
+        ),
+    )
+    m.append(
+        "handle joint",
+        Create(
+            "compartment/joints/handle",
+            RevoluteJoint(
+                "compartment/handle",
+                Path("compartment/links/door"),
+                Path("compartment/links/handle"),
+                km.translation(-0.18, 0, 0.1),
+                axis=(1, 0, 0),
+            ),
+        ),
+    )
+    m.append(
+        "connect door",
+        Connect("compartment/joints/door", "compartment/links/body", "compartment/links/door"),
+    )
+    m.append(
+        "connect handle",
+        Connect("compartment/joints/handle", "compartment/links/door", "compartment/links/handle"),
+    )
+    # eq. 4.5–4.7 in spirit: the door always closes, opens only while the handle is turned
+    m.append(
+        "door lock",
+        SetConstraint(
+            "compartment/limits/door_speed", -0.5, 0.5 * km.gt(handle, UNLOCK), door.derivative()
+        ),
+    )
+    m.append("door range", SetConstraint("compartment/limits/door", 0.0, 1.6, door))
+    m.append("handle range", SetConstraint("compartment/limits/handle", 0.0, 1.0, handle))
+
+    def check() -> bool:
+        from ..motion import ControlledValue, QPController, SoftConstraint, run
+
+        cons = m.constraints_affecting([door, handle, door.derivative()])
+        controlled = [ControlledValue(door.derivative(), weight=0.01)]
+        goal = [SoftConstraint("open", 1.2, 1.2, door, 1.0)]
+        ctrl = QPController(controlled, cons, goal, dt=0.1, backend="casadi")
+        stuck = run(ctrl, {door: 0.0, handle: 0.0}, iterations=50)
+        opened = run(ctrl, {door: 0.0, handle: 0.8}, iterations=50)
+        close = QPController(
+            controlled, cons, [SoftConstraint("close", 0, 0, door, 1.0)], dt=0.1, backend="casadi"
+        )
+        closed = run(close, {door: 1.2, handle: 0.0}, iterations=50)
+        return (
+            stuck.state[door] < 1e-6
+            and abs(opened.state[door] - 1.2) < 1e-3
+            and closed.state[door] < 1e-3
+        )
+
+    return m, {door: 0.7, handle: 0.8}, check
+
+
+def screw_and_ball() -> tuple[Model, dict, Callable[[], bool]]:
+    m = Model()
+    m.append("create", Create("mech", {"links": {}, "joints": {}}))
+    for name in ("base", "nut", "socket", "ball"):
+        m.append(f"create {name}", Create(f"mech/links/{name}", RigidBody()))
+    screw = ScrewJoint(
+        "mech/screw", Path("mech/links/base"), Path("mech/links/nut"), axis=(0, 0, 1), pitch=0.01
+    )
+    ball = BallJoint(
+        "mech/ball",
+        Path("mech/links/base"),
+        Path("mech/links/ball"),
+        km.translation(0.3, 0, 0),
+        cone_limit=0.8,
+    )
+    for name, joint in (("screw", screw), ("ball", ball)):
+        m.append(f"joint {name}", Create(f"mech/joints/{name}", joint))
+        m.append(f"connect {name}", Connect(f"mech/joints/{name}", "mech/links/base", joint.child))
+    q = screw.symbol()
+    state = {q: 6.0, **{s: 0.2 for s in ball.dofs()}}
+
+    def check() -> bool:  # the nut advances pitch per radian
+        z = _numeric(m.get("mech/links/nut/pose"), {q: 2 * np.pi})[2, 3]
+        return abs(z - 0.01 * 2 * np.pi) < 1e-12 and "cone" in ball.constraints
+
+    return m, state, check
+
+
+def four_bar() -> tuple[Model, dict, Callable[[], bool]]:
+    theta, phi, psi = fourbar.symbols()
+    m = Model()
+    m.append("create", Create("fourbar", {"links": {}}))
+    crank = km.rotation_z(theta) @ km.translation(fourbar.CRANK, 0, 0)
+    coupler = crank @ km.rotation_z(phi) @ km.translation(fourbar.COUPLER, 0, 0)
+    rocker = km.translation(fourbar.GROUND, 0, 0) @ km.rotation_z(psi)
+    links = (
+        ("ground", None, np.eye(4)),
+        ("crank", "ground", crank),
+        ("coupler", "crank", coupler),
+        ("rocker_pivot", "ground", km.translation(fourbar.GROUND, 0, 0)),
+        ("rocker", "rocker_pivot", rocker @ km.translation(fourbar.ROCKER, 0, 0)),
+    )
+    for name, parent, pose in links:
+        m.append(
+            f"link {name}",
+            Create(
+                f"fourbar/links/{name}",
+                RigidBody(
+                    parent=None if parent is None else Path(f"fourbar/links/{parent}"), pose=pose
+                ),
+            ),
+        )
+    rows = fourbar.sweep(72)
+    state = {theta: rows[9, 0], phi: rows[9, 1], psi: rows[9, 2]}
+    return m, state, lambda: float(np.max(rows[:, 3])) <= 1e-9
+
+
+EXAMPLES = [
+    Example("fetch_chain", "kinematic chain", True, True, fetch_chain),
+    Example("fetch_tree", "kinematic tree", True, True, fetch_tree),
+    Example("gripper_mimic", "linear dependency (mimic)", True, True, gripper_mimic),
+    Example("fetch_diffdrive", "differential drive", False, True, fetch_diffdrive),
+    Example("pr2", "large robot (PR2)", True, True, pr2),
+    Example("crank_slider", "non-linear coupling (crank-slider)", False, True, crank_slider),
+    Example("locked_door", "state-dependent lock (door and handle)", False, True, locked_door),
+    Example("screw_ball", "screw and ball joints", False, True, screw_and_ball),
+    Example("four_bar", "kinematic loop (four-bar)", False, False, four_bar),
+]
+
+
+def _symbols(pose: Any) -> frozenset[km.Symbol]:
+    return km.free_symbols(pose) if km.is_symbolic(pose) else frozenset()
+
+
+def _numeric(pose: Any, state: dict) -> np.ndarray:
+    if not km.is_symbolic(pose):
+        return np.asarray(pose, dtype=float)
+    e = km.as_expr(pose)
+    return km.subs(e, {s: state.get(s, 0.0) for s in km.free_symbols(e)}).to_numpy()
+
+
+def render(model: Model, state: dict, out: FilePath, title: str) -> FilePath:
+    """Draw every frame's origin and a line to its parent (3-D, offscreen)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    found = frames(model)
+    origin = {p: _numeric(f.pose, state)[:3, 3] for p, f in found.items()}
+    fig = plt.figure(figsize=(5, 5))
+    ax = fig.add_subplot(projection="3d")
+    for p, f in found.items():
+        if f.parent is not None and f.parent in origin:
+            a, b = origin[f.parent], origin[p]
+            ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color="tab:blue")
+    pts = np.array(list(origin.values())) if origin else np.zeros((1, 3))
+    ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], s=8, color="tab:orange")
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 0.05)
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def main(outdir: str | FilePath = "gallery", *, only: list[str] | None = None) -> dict:
+    """Build, check and draw every example; write ``table_4_1.md``."""
+    outdir = FilePath(outdir)
+    rows, results = [], {}
+    for ex in EXAMPLES:
+        if only and ex.name not in only:
+            continue
+        model, state, check = ex.build()
+        ok = bool(check())
+        picture = render(model, state, outdir / f"{ex.name}.png", ex.capability)
+        results[ex.name] = {"check": ok, "picture": str(picture)}
+        mark = {True: "✓", False: "✗"}
+        rows.append(
+            f"| {ex.capability} | {mark[ex.urdf]} | {mark[ex.thesis]} | {mark[ok]} | `{ex.name}` |"
+        )
+    table = (
+        "| capability | URDF | thesis | Kineverse (checked) | example |\n"
+        "|---|---|---|---|---|\n" + "\n".join(rows) + "\n"
+    )
+    (outdir / "table_4_1.md").write_text(table)
+    return {"examples": results, "table": str(outdir / "table_4_1.md")}
