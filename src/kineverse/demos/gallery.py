@@ -2,8 +2,8 @@
 
 ``kineverse demo gallery`` writes a PNG per example (frames drawn as a stick figure,
 matplotlib offscreen) and ``table_4_1.md``, the capability table, filled from the checks
-each example runs. Not yet here: the pitch/roll platform (eq. 4.2–4.4) and the faucet
-(eq. 4.10–4.11).
+each example runs. The platform and the faucet are reconstructions from the parameters the
+issue quotes (thesis eq. 4.2–4.4 and 4.10–4.11), not transcriptions of the equations.
 """
 
 from __future__ import annotations
@@ -302,6 +302,111 @@ def four_bar() -> tuple[Model, dict, Callable[[], bool]]:
     return m, state, lambda: float(np.max(rows[:, 3])) <= 1e-9
 
 
+#: the pitch/roll platform: mount offset, bridge length [m], null angle [rad], actuator range
+MOUNT, BRIDGE, NULL_ANGLE, ACTUATOR = 0.1, 0.14, np.pi / 5, (0.10, 0.15)
+
+
+def platform() -> tuple[Model, dict, Callable[[], bool]]:
+    """Two linear actuators tilt a platform about its anchor (pitch and roll).
+
+    Each actuator (length l, between its base at the mount offset and the end of a
+    bridge of fixed length pivoting at the anchor) sets its bridge angle by the law of
+    cosines, α = acos((m² + b² − l²)/(2mb)); the tilt is α − α(l_min) + null angle
+    offset. (A reconstruction from the parameters of thesis eq. 4.2–4.4.)
+    """
+    l1, l2 = km.Position("platform/actuator_1"), km.Position("platform/actuator_2")
+
+    def alpha(length: Any) -> Any:
+        return km.acos((MOUNT**2 + BRIDGE**2 - length * length) / (2 * MOUNT * BRIDGE))
+
+    pitch = alpha(l1) - alpha(ACTUATOR[0]) - NULL_ANGLE / 4
+    roll = alpha(l2) - alpha(ACTUATOR[0]) - NULL_ANGLE / 4
+    m = Model()
+    m.append("create", Create("platform", {"links": {}, "limits": {}}))
+    m.append("anchor", Create("platform/links/anchor", RigidBody()))
+    ends = {}
+    for i, (length, angle_axis) in enumerate(((l1, 1), (l2, 0)), start=1):
+        a = alpha(length)
+        base = km.translation(MOUNT, 0, 0) if angle_axis == 1 else km.translation(0, MOUNT, 0)
+        end = (
+            km.translation(BRIDGE * km.cos(a), 0, BRIDGE * km.sin(a))
+            if angle_axis == 1
+            else km.translation(0, BRIDGE * km.cos(a), BRIDGE * km.sin(a))
+        )
+        m.append(
+            f"base {i}",
+            Create(
+                f"platform/links/base_{i}",
+                RigidBody(parent=Path("platform/links/anchor"), pose=base),
+            ),
+        )
+        m.append(
+            f"end {i}",
+            Create(
+                f"platform/links/end_{i}",
+                RigidBody(parent=Path(f"platform/links/base_{i}"), pose=end),
+            ),
+        )
+        m.append(f"range {i}", SetConstraint(f"platform/limits/actuator_{i}", *ACTUATOR, length))
+        ends[i] = (length, base, end)
+    top = km.rotation_y(-pitch) @ km.rotation_x(roll) @ km.translation(0, 0, 0.05)
+    m.append(
+        "top",
+        Create("platform/links/top", RigidBody(parent=Path("platform/links/anchor"), pose=top)),
+    )
+
+    def check() -> bool:  # the bridge ends stay at the bridge length from the anchor and
+        for v1 in np.linspace(*ACTUATOR, 6):  # each actuator spans its base and bridge end
+            for v2 in np.linspace(*ACTUATOR, 6):
+                state = {l1: v1, l2: v2}
+                for length, base, end in ends.values():
+                    e = _numeric(end, state)[:3, 3]
+                    b = _numeric(base, state)[:3, 3]
+                    if abs(np.linalg.norm(e) - BRIDGE) > 1e-12:
+                        return False
+                    if abs(np.linalg.norm(e - b) - state[length]) > 1e-12:
+                        return False
+        return True
+
+    return m, {l1: 0.12, l2: 0.14}, check
+
+
+def faucet() -> tuple[Model, dict, Callable[[], bool]]:
+    """A single-lever mixer tap: lifting the lever sets the flow, turning it the
+    temperature — two separate expressions of the two handle angles (eq. 4.10–4.11)."""
+    lift, turn = km.Position("faucet/lift"), km.Position("faucet/turn")
+    lift_max, turn_max, cold, hot = 0.6, 0.8, 10.0, 60.0
+    flow = km.clip(lift / lift_max, 0.0, 1.0)
+    temperature = cold + (hot - cold) * (km.clip(turn, -turn_max, turn_max) + turn_max) / (
+        2 * turn_max
+    )
+    m = Model()
+    m.append("create", Create("faucet", {"links": {}, "flow": flow, "temperature": temperature}))
+    m.append("base", Create("faucet/links/base", RigidBody()))
+    m.append(
+        "handle",
+        Create(
+            "faucet/links/handle",
+            RigidBody(
+                parent=Path("faucet/links/base"),
+                pose=km.translation(0, 0, 0.1)
+                @ km.rotation_z(turn)
+                @ km.rotation_y(-lift)
+                @ km.translation(0.08, 0, 0),
+            ),
+        ),
+    )
+
+    def check() -> bool:
+        f, t = m.get("faucet/flow"), m.get("faucet/temperature")
+        separate = km.free_symbols(f) == {lift} and km.free_symbols(t) == {turn}
+        full = float(km.subs(f, {lift: lift_max})) == 1.0
+        warm = abs(float(km.subs(t, {turn: 0.0})) - (cold + hot) / 2) < 1e-12
+        return separate and full and warm
+
+    return m, {lift: 0.4, turn: 0.3}, check
+
+
 EXAMPLES = [
     Example("fetch_chain", "kinematic chain", True, True, fetch_chain),
     Example("fetch_tree", "kinematic tree", True, True, fetch_tree),
@@ -311,6 +416,8 @@ EXAMPLES = [
     Example("crank_slider", "non-linear coupling (crank-slider)", False, True, crank_slider),
     Example("locked_door", "state-dependent lock (door and handle)", False, True, locked_door),
     Example("screw_ball", "screw and ball joints", False, True, screw_and_ball),
+    Example("platform", "two-actuator pitch/roll platform", False, True, platform),
+    Example("faucet", "faucet: flow and temperature expressions", False, True, faucet),
     Example("four_bar", "kinematic loop (four-bar)", False, False, four_bar),
 ]
 
