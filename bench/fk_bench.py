@@ -28,7 +28,9 @@ import warnings
 import numpy as np
 import pinocchio as pin
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import kineverse.math as km
+from _timing import per_call_us
 from kineverse.kinematics import ForwardKinematics, load_urdf
 from kineverse.model import Model, escape_part
 
@@ -51,16 +53,6 @@ ROBOTS = {
     ),
 }
 KV_LITE = "kineverse==2026.8.21.0"
-
-
-def per_call_us(fn, calls: int) -> float:
-    rounds = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        rounds.append((time.perf_counter() - start) / calls * 1e6)
-    return statistics.median(rounds)
 
 
 def load(urdf: pathlib.Path, cache: str) -> tuple[Model, ForwardKinematics, float]:

@@ -22,19 +22,11 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import kineverse.math as km
+from _timing import median_time
 from fk_bench import ROBOTS
 from kineverse.geometry import CollisionScene
 from kineverse.kinematics import load_urdf
 from kineverse.model import Model, Set
-
-
-def median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> None:

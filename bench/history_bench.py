@@ -13,11 +13,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import pathlib
 import statistics
+import sys
 import time
 
 import kineverse.math as km
 from kineverse.model import Append, Apply, Model, Path, Set
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from _timing import median_time
 
 
 def build_changes(chains: int, length: int, values: str) -> list:
@@ -35,15 +40,6 @@ def build_changes(chains: int, length: int, values: str) -> list:
                 Append(f"{name}/{i}", Apply(name, "add", (Path(name), 1))) for i in range(1, length)
             ]
     return changes
-
-
-def median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> None:

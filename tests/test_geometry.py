@@ -239,3 +239,11 @@ def test_pr2_kitchen_pairs_within_0_3_m_equal_a_brute_force_loop(pr2_in_kitchen)
         frozenset((c.body_a, c.body_b)) for c in scene.pairs_within(0.3, between=("pr2", "kitchen"))
     }
     assert between == brute
+
+
+def test_a_model_change_keeps_the_scene_configuration():
+    m, scene = two_bodies(Sphere(0.2), Box((1, 1, 1)))
+    scene.update({x: 2.0, y: 0.0})
+    m.append("c", Create("world/c", RigidBody(collisions=(Shape(Sphere(0.1)),))))
+    m.dispatch_events()
+    np.testing.assert_allclose(scene.pose("world/a")[:3, 3], [2.0, 0.0, 0.0])

@@ -8,7 +8,6 @@ import pytest
 import kineverse.math as km
 from helpers import evaluate
 from kineverse.errors import HistoryError, UrdfError
-from kineverse.kinematics import Connect as ConnectOp
 from kineverse.kinematics import (
     DiffDriveJoint,
     ForwardKinematics,
@@ -16,6 +15,7 @@ from kineverse.kinematics import (
     Mesh,
     PackageResolver,
     ScrewJoint,
+    insert_joint,
     load_urdf,
     to_urdf,
 )
@@ -66,17 +66,8 @@ def test_fetch_on_a_differential_drive_inserted_after_loading():
         wheel_radius=0.06,
         wheel_separation=0.3748,
     )
-    with m.batch():
-        m.insert_after(
-            "create fetch/links/base_link",
-            "create fetch/joints/base",
-            Create("fetch/joints/base", base),
-        )
-        m.insert_after(
-            "create fetch/joints/base",
-            "connect world fetch/links/base_link",
-            ConnectOp("fetch/joints/base", "world", "fetch/links/base_link"),
-        )
+    insert_joint(m, "fetch/joints/base", base, after="create fetch/links/base_link")
+    assert "connect world fetch/links/base_link" in m.tags
     assert m.stats.rerun > 25  # every connect downstream of the base re-ran
     gripper = km.position_of(m.get("fetch/links/gripper_link/pose"))
     wl, wr = base.wheels

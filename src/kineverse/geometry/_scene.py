@@ -139,6 +139,7 @@ class CollisionScene:
         self._request.enable_signed_distance = True
         self._all: Subworld | None = None
         self._pairs: dict[tuple[Path, Path], tuple[np.ndarray, np.ndarray, ClosestPoints]] = {}
+        self._state: dict[km.Symbol, float] = {}
         self.backend = backend
         self.sync(on_error=on_error)
         self._handle: Handle = model.on_path(self.root, lambda _changed: self.sync(on_error="warn"))
@@ -173,7 +174,7 @@ class CollisionScene:
                 self._bodies.pop(path, None)
         self.errors.update(failed)
         self._all = None
-        self.update({})
+        self.update(self._state)  # a model change keeps the configuration
         if failed:
             message = "; ".join(f"{p}: {m}" for p, m in failed.items())
             if on_error == "raise":
@@ -246,7 +247,11 @@ class CollisionScene:
         if self._all is None:
             moving = [p for p, e in self._bodies.items() if e.symbols]
             self._all = Subworld(self, moving, self.symbols)
-        self._all.update(state)
+        if not isinstance(state, Mapping):
+            values = np.asarray(state, dtype=float).tolist()
+            state = dict(zip(self._all.symbols, values, strict=True))
+        self._state = dict(state)
+        self._all.update(self._state)
 
     def pose(self, body: PathLike) -> np.ndarray:
         """The current T_world_body."""

@@ -8,6 +8,7 @@ from ._connect import bodies_moving_with as bodies_moving_with
 from ._connect import frame_pose as frame_pose
 from ._connect import frame_symbols as frame_symbols
 from ._connect import frames as frames
+from ._connect import insert_joint as insert_joint
 from ._fk import ForwardKinematics as ForwardKinematics
 from ._joints import BallJoint as BallJoint
 from ._joints import ContinuousJoint as ContinuousJoint

@@ -9,11 +9,27 @@ from typing import Any
 
 from .. import math as km
 from ..errors import OperationError
-from ..model import Model, Operation, Path, PathLike, find_instances, operation_type
+from ..model import (
+    Create,
+    InsertAfter,
+    Model,
+    Operation,
+    Path,
+    PathLike,
+    find_instances,
+    operation_type,
+)
 from ._joints import Joint
 from ._types import Frame, RigidBody
 
-__all__ = ["Connect", "bodies_moving_with", "frame_pose", "frame_symbols", "frames"]
+__all__ = [
+    "Connect",
+    "bodies_moving_with",
+    "frame_pose",
+    "frame_symbols",
+    "frames",
+    "insert_joint",
+]
 
 
 @operation_type
@@ -89,3 +105,20 @@ def bodies_moving_with(
         for path, body in find_instances(model.get(root), Path(root), RigidBody)
         if body.symbols & wanted
     ]
+
+
+def insert_joint(model: Model, path: PathLike, joint: Joint, *, after: str) -> None:
+    """Store ``joint`` at ``path`` and connect its child to its parent, right after the
+    operation tagged ``after`` (tags ``create <path>`` and ``connect <parent> <child>``).
+
+    The thesis' example: a loaded Fetch on a differential drive, inserted after
+    ``create fetch/links/base_link`` so every later connect sees the moving base.
+    """
+    path = Path(path)
+    create, connect = f"create {path}", f"connect {joint.parent} {joint.child}"
+    model.change(
+        [
+            InsertAfter(after, create, Create(path, joint)),
+            InsertAfter(create, connect, Connect(path, joint.parent, joint.child)),
+        ]
+    )
