@@ -22,16 +22,26 @@ from ..kinematics import (
     Connect,
     DiffDriveJoint,
     Frame,
+    Mesh,
     RevoluteJoint,
     RigidBody,
     ScrewJoint,
+    Shape,
     frames,
+    insert_joint,
     load_urdf,
 )
 from ..model import Create, Model, Path, SetConstraint
 from . import fourbar
 
 DATA = FilePath(__file__).resolve().parents[3].parent / "shared" / "data"
+MESHES = DATA / "kineverse_experiment_world" / "meshes"
+
+
+def _looks(*files: str, T: Any = None) -> tuple[Shape, ...]:
+    """Visual shapes from the thesis' mechanism meshes."""
+    t = np.eye(4) if T is None else np.asarray(T, dtype=float)
+    return tuple(Shape(Mesh(str(MESHES / f), uri=f), t) for f in files)
 
 
 @dataclass(frozen=True)
@@ -94,17 +104,7 @@ def fetch_diffdrive() -> tuple[Model, dict, Callable[[], bool]]:
         wheel_radius=0.06,
         wheel_separation=0.3748,
     )
-    with m.batch():
-        m.insert_after(
-            "create fetch/links/base_link",
-            "create fetch/joints/base",
-            Create("fetch/joints/base", base),
-        )
-        m.insert_after(
-            "create fetch/joints/base",
-            "connect world fetch/links/base_link",
-            Connect("fetch/joints/base", "world", "fetch/links/base_link"),
-        )
+    insert_joint(m, "fetch/joints/base", base, after="create fetch/links/base_link")
     gripper = km.position_of(m.get("fetch/links/gripper_link/pose"))
     state = {s: 0.2 for s in _symbols(gripper)}
 
@@ -151,7 +151,22 @@ def crank_slider() -> tuple[Model, dict, Callable[[], bool]]:
         "piston",
         Create(
             "piston/links/piston",
-            RigidBody(parent=Path("piston/links/pin"), pose=km.translation(0, 0, height)),
+            RigidBody(
+                parent=Path("piston/links/pin"),
+                pose=km.translation(0, 0, height),
+                visuals=_looks("piston.obj"),
+            ),
+        ),
+    )
+    tilt = km.atan2(-pin[0], height - pin[2])  # the rod points from the pin to the piston
+    m.append(
+        "rod",
+        Create(
+            "piston/links/rod",
+            RigidBody(
+                pose=km.translation(pin[0], pin[1], pin[2]) @ km.rotation_y(tilt),
+                visuals=_looks("connecting_rod.obj"),
+            ),
         ),
     )
 
@@ -176,9 +191,15 @@ def locked_door() -> tuple[Model, dict, Callable[[], bool]]:
     door, handle = km.Position("compartment/door"), km.Position("compartment/handle")
     m = Model()
     m.append("create", Create("compartment", {"links": {}, "joints": {}, "limits": {}}))
-    m.append("base", Create("compartment/links/body", RigidBody()))
-    for name in ("door", "handle"):
-        m.append(f"create {name}", Create(f"compartment/links/{name}", RigidBody()))
+    m.append("base", Create("compartment/links/body", RigidBody(visuals=_looks("compartment.obj"))))
+    m.append(
+        "create door",
+        Create("compartment/links/door", RigidBody(visuals=_looks("compartment_door.obj"))),
+    )
+    m.append(
+        "create handle",
+        Create("compartment/links/handle", RigidBody(visuals=_looks("compartment_handle.obj"))),
+    )
     m.append(
         "door joint",
         Create(
@@ -187,7 +208,7 @@ def locked_door() -> tuple[Model, dict, Callable[[], bool]]:
                 "compartment/door",
                 Path("compartment/links/body"),
                 Path("compartment/links/door"),
-                km.translation(0.2, 0, 0),
+                km.translation(0.25, -0.2, 0),
                 axis=(0, 0, 1),
             ),
         ),
@@ -200,7 +221,7 @@ def locked_door() -> tuple[Model, dict, Callable[[], bool]]:
                 "compartment/handle",
                 Path("compartment/links/door"),
                 Path("compartment/links/handle"),
-                km.translation(-0.18, 0, 0.1),
+                km.translation(0.02, 0.35, 0.1),
                 axis=(1, 0, 0),
             ),
         ),
@@ -248,8 +269,14 @@ def locked_door() -> tuple[Model, dict, Callable[[], bool]]:
 def screw_and_ball() -> tuple[Model, dict, Callable[[], bool]]:
     m = Model()
     m.append("create", Create("mech", {"links": {}, "joints": {}}))
-    for name in ("base", "nut", "socket", "ball"):
-        m.append(f"create {name}", Create(f"mech/links/{name}", RigidBody()))
+    looks = {
+        "base": _looks("screw_thread.obj")
+        + _looks("ball_joint_socket.obj", T=km.translation(0.3, 0, -0.3)),
+        "nut": _looks("regular_nut.obj"),
+        "ball": _looks("ball_joint.obj"),
+    }
+    for name in ("base", "nut", "ball"):
+        m.append(f"create {name}", Create(f"mech/links/{name}", RigidBody(visuals=looks[name])))
     screw = ScrewJoint(
         "mech/screw", Path("mech/links/base"), Path("mech/links/nut"), axis=(0, 0, 1), pitch=0.01
     )
@@ -382,7 +409,7 @@ def faucet() -> tuple[Model, dict, Callable[[], bool]]:
     )
     m = Model()
     m.append("create", Create("faucet", {"links": {}, "flow": flow, "temperature": temperature}))
-    m.append("base", Create("faucet/links/base", RigidBody()))
+    m.append("base", Create("faucet/links/base", RigidBody(visuals=_looks("faucet_base.obj"))))
     m.append(
         "handle",
         Create(
@@ -393,6 +420,7 @@ def faucet() -> tuple[Model, dict, Callable[[], bool]]:
                 @ km.rotation_z(turn)
                 @ km.rotation_y(-lift)
                 @ km.translation(0.08, 0, 0),
+                visuals=_looks("faucet_handle.obj"),
             ),
         ),
     )
@@ -433,24 +461,73 @@ def _numeric(pose: Any, state: dict) -> np.ndarray:
     return km.subs(e, {s: state.get(s, 0.0) for s in km.free_symbols(e)}).to_numpy()
 
 
-def render(model: Model, state: dict, out: FilePath, title: str) -> FilePath:
-    """Draw every frame's origin and a line to its parent (3-D, offscreen)."""
+_MESHES: dict[str, tuple[np.ndarray, np.ndarray] | None] = {}
+_MAX_FACES = 1500  # per mesh in a picture
+
+
+def _mesh(filename: str) -> tuple[np.ndarray, np.ndarray] | None:
+    if filename not in _MESHES:
+        try:
+            import trimesh
+
+            mesh: Any = trimesh.load(filename, force="mesh", process=False)
+            faces = np.asarray(mesh.faces)
+            step = max(1, len(faces) // _MAX_FACES)
+            _MESHES[filename] = (np.asarray(mesh.vertices, dtype=float), faces[::step])
+        except Exception:  # a picture without an unreadable mesh is still a picture
+            _MESHES[filename] = None
+    return _MESHES[filename]
+
+
+def _draw_visuals(ax: Any, body: RigidBody, pose: np.ndarray) -> list[np.ndarray]:
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    drawn = []
+    for shape in body.visuals:
+        geometry = shape.geometry
+        if not isinstance(geometry, Mesh):
+            continue
+        loaded = _mesh(geometry.filename)
+        if loaded is None:
+            continue
+        vertices, faces = loaded
+        t = pose @ np.asarray(shape.T_link_shape)
+        world = (vertices * np.asarray(geometry.scale)) @ t[:3, :3].T + t[:3, 3]
+        ax.add_collection3d(
+            Poly3DCollection(world[faces], alpha=0.35, facecolor="tab:gray", edgecolor="none")
+        )
+        drawn.append(world)
+    return drawn
+
+
+def render(
+    model: Model, state: dict, out: FilePath, title: str, *, meshes: bool = True
+) -> FilePath:
+    """Draw the visual meshes, every frame's origin and a line to its parent (3-D,
+    offscreen)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     found = frames(model)
-    origin = {p: _numeric(f.pose, state)[:3, 3] for p, f in found.items()}
+    poses = {p: _numeric(f.pose, state) for p, f in found.items()}
+    origin = {p: t[:3, 3] for p, t in poses.items()}
     fig = plt.figure(figsize=(5, 5))
     ax = fig.add_subplot(projection="3d")
+    extent = [np.array(list(origin.values())) if origin else np.zeros((1, 3))]
+    if meshes:
+        for p, f in found.items():
+            if isinstance(f, RigidBody):
+                extent += _draw_visuals(ax, f, poses[p])
     for p, f in found.items():
         if f.parent is not None and f.parent in origin:
             a, b = origin[f.parent], origin[p]
             ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color="tab:blue")
-    pts = np.array(list(origin.values())) if origin else np.zeros((1, 3))
+    pts = extent[0]
     ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], s=8, color="tab:orange")
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    allpts = np.vstack(extent)
+    lo, hi = allpts.min(axis=0), allpts.max(axis=0)
     centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 0.05)
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[1] - half, centre[1] + half)
