@@ -70,7 +70,7 @@ def _velocity_level(expr: km.Expr, controlled: frozenset[km.Symbol]) -> bool:
 
 @dataclass
 class QPController:
-    """Builds the QP once (one compiled function) and solves it per cycle with DAQP.
+    """Builds the QP once (one compiled function) and solves it per cycle (DAQP by default).
 
     Args:
         controlled: the controlled values.
