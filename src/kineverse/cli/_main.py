@@ -62,6 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="kineverse",
         description="Kineverse: articulation models as math (symbolic kinematics, "
         "augmented gradients, constraints).",
+        epilog="examples:\n"
+        "  kineverse demo diffdrive --out diffdrive.png\n"
+        "  kineverse demo lockbox --dt 0.19\n"
+        "  kineverse inspect robot.urdf\n"
+        "  kineverse fk robot.urdf --q elbow_joint=0.5 --json\n"
+        "run 'kineverse COMMAND --help' for a command's options",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"kineverse {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
