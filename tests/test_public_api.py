@@ -12,11 +12,14 @@ import kineverse.kinematics as kkin
 import kineverse.math as km
 import kineverse.model as kmodel
 import kineverse.motion as kmotion
+import kineverse.network as knet
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("module", [kineverse, km, kmodel, kkin, kgeo, kmotion, kineverse.errors])
+@pytest.mark.parametrize(
+    "module", [kineverse, km, kmodel, kkin, kgeo, kmotion, knet, kineverse.errors]
+)
 def test_every_exported_name_exists(module):
     for name in module.__all__:
         assert getattr(module, name) is not None, name

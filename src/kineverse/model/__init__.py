@@ -1,6 +1,8 @@
 """The model layer: paths, the data tree, constraints, events, operations and their
 history (DESIGN §3). Depends on the math layer only."""
 
+from ._codec import Decoder as Decoder
+from ._codec import Encoder as Encoder
 from ._constraint import Constraint as Constraint
 from ._events import Handle as Handle
 from ._events import OperationEvent as OperationEvent
@@ -33,5 +35,8 @@ from ._registry import DEFAULT_REGISTRY as DEFAULT_REGISTRY
 from ._registry import Registry as Registry
 from ._tree import MISSING as MISSING
 from ._tree import find_instances as find_instances
+from ._tree import get as tree_get  # noqa: F401 - public under this name
+from ._tree import remove as tree_remove  # noqa: F401
+from ._tree import set_value as tree_set  # noqa: F401
 
 __all__ = [name for name in dir() if not name.startswith("_")]

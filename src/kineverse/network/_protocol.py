@@ -1,0 +1,147 @@
+"""The wire protocol (version 1): key space and JSON messages. See ``docs/protocol.md``."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from typing import Any
+
+from ..errors import KineverseError, SerializationError
+from ..model import (
+    Append,
+    Change,
+    Decoder,
+    Delete,
+    Encoder,
+    InsertAfter,
+    InsertBefore,
+    Path,
+    Registry,
+    Replace,
+)
+
+__all__ = [
+    "MAX_MESSAGE_BYTES",
+    "PROTOCOL_VERSION",
+    "Keys",
+    "ProtocolError",
+    "decode_changes",
+    "encode_changes",
+    "parse",
+]
+
+PROTOCOL_VERSION = 1
+MAX_MESSAGE_BYTES = 16 * 1024 * 1024
+
+
+class ProtocolError(SerializationError):
+    """A message is oversized, not JSON, of another version or violates the schema."""
+
+
+class Keys:
+    """The key space of one world: ``kineverse/<world>/...``."""
+
+    def __init__(self, world: str) -> None:
+        if not world or any(c in world for c in "/*$?# "):
+            raise KineverseError(f"invalid world name {world!r}")
+        self.root = f"kineverse/{world}"
+        self.change = f"{self.root}/rpc/change"
+        self.snapshot = f"{self.root}/rpc/snapshot"
+        self.ops = f"{self.root}/ops"
+        self.alive = f"{self.root}/server"
+
+    def model(self, path: Path) -> str:
+        """The key of one model path (its updates)."""
+        return f"{self.root}/model/{path}" if path else f"{self.root}/model"
+
+    def subtree(self, path: Path) -> str:
+        """The key expression of a subtree's updates."""
+        return f"{self.root}/model/**" if not path else f"{self.root}/model/{path}/**"
+
+
+def parse(payload: bytes | str) -> dict[str, Any]:
+    """A message as a dict, checked for size, JSON and version."""
+    if len(payload) > MAX_MESSAGE_BYTES:
+        raise ProtocolError(f"message of {len(payload)} bytes exceeds {MAX_MESSAGE_BYTES}")
+    try:
+        doc = json.loads(payload)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ProtocolError(f"message is not JSON: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ProtocolError("a message must be a JSON object")
+    if doc.get("v") != PROTOCOL_VERSION:
+        raise ProtocolError(f"protocol version {doc.get('v')!r} is not {PROTOCOL_VERSION}")
+    return doc
+
+
+_KINDS = {
+    "append": Append,
+    "insert_before": InsertBefore,
+    "insert_after": InsertAfter,
+    "replace": Replace,
+    "remove": Delete,
+}
+
+
+def encode_changes(changes: list[Change], registry: Registry) -> dict[str, Any]:
+    """A change request: ``{"v": 1, "changes": [...], "exprs": table}``."""
+    enc = Encoder(registry)
+    out = []
+    for c in changes:
+        kind = next(k for k, cls in _KINDS.items() if type(c) is cls)
+        item: dict[str, Any] = {"kind": kind, "tag": c.tag}
+        if isinstance(c, (InsertBefore, InsertAfter)):
+            item["ref"] = c.ref
+        if not isinstance(c, Delete):
+            item["op"] = {
+                "type": registry.name_of_operation(type(c.op)),
+                "params": {k: enc.encode(v, f"{c.tag}/{k}") for k, v in c.op.params().items()},
+            }
+        out.append(item)
+    return {"v": PROTOCOL_VERSION, "changes": out, "exprs": enc.expr_table()}
+
+
+def decode_changes(doc: Mapping[str, Any], registry: Registry) -> list[Change]:
+    """The changes of a request; only registered operation types are constructed."""
+    raw = doc.get("changes")
+    if not isinstance(raw, list):
+        raise ProtocolError("'changes' must be a list")
+    try:
+        dec = Decoder(registry, doc.get("exprs"))
+    except SerializationError as exc:
+        raise ProtocolError(f"exprs: {exc}") from None
+    changes: list[Change] = []
+    for i, item in enumerate(raw):
+        where = f"changes[{i}]"
+        if not isinstance(item, dict) or item.get("kind") not in _KINDS:
+            raise ProtocolError(f"{where}: 'kind' must be one of {', '.join(_KINDS)}")
+        tag = item.get("tag")
+        if not isinstance(tag, str) or not tag:
+            raise ProtocolError(f"{where}: 'tag' must be a non-empty string")
+        kind = item["kind"]
+        if kind == "remove":
+            changes.append(Delete(tag))
+            continue
+        op_doc = item.get("op")
+        if not (
+            isinstance(op_doc, dict)
+            and isinstance(op_doc.get("type"), str)
+            and isinstance(op_doc.get("params"), dict)
+        ):
+            raise ProtocolError(f"{where}: 'op' needs 'type' and 'params'")
+        try:
+            cls = registry.get_operation(op_doc["type"])
+            params = {k: dec.decode(v, f"{where}/{k}") for k, v in op_doc["params"].items()}
+            op = cls(**params)
+        except SerializationError as exc:
+            raise ProtocolError(f"{where}: {exc}") from None
+        except Exception as exc:
+            raise ProtocolError(f"{where} ({op_doc['type']}): {exc}") from None
+        if kind in ("insert_before", "insert_after"):
+            ref = item.get("ref")
+            if not isinstance(ref, str):
+                raise ProtocolError(f"{where}: 'ref' must be a tag")
+            changes.append(_KINDS[kind](ref, tag, op))
+        else:
+            changes.append(_KINDS[kind](tag, op))
+    return changes

@@ -1,0 +1,34 @@
+"""Zenoh sessions: the embedded default is a peer on loopback, multicast scouting off."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from typing import Any
+
+__all__ = ["open_session"]
+
+
+def open_session(
+    *,
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    config_file: str | None = None,
+    mode: str = "peer",
+) -> Any:
+    """Open a Zenoh session. With ``config_file`` (a Zenoh json5 configuration: router or
+    client mode, TLS, access control) that file decides; otherwise a ``mode`` session
+    with explicit ``listen``/``connect`` endpoints and no multicast scouting."""
+    import zenoh
+
+    if config_file is not None:
+        config = zenoh.Config.from_file(config_file)
+    else:
+        config = zenoh.Config()
+        config.insert_json5("mode", json.dumps(mode))
+        config.insert_json5("scouting/multicast/enabled", "false")
+        if listen:
+            config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+        if connect:
+            config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    return zenoh.open(config)
