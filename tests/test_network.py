@@ -9,8 +9,8 @@ import pytest
 
 import kineverse.math as km
 from kineverse.errors import KineverseError
-from kineverse.model import Append, Apply, Model, Path, Set, SetConstraint
-from kineverse.network import ModelClient, ModelServer, open_session
+from kineverse.model import DEFAULT_REGISTRY, Append, Apply, Model, Path, Set, SetConstraint
+from kineverse.network import ModelClient, ModelServer, encode_changes, open_session
 
 
 def free_endpoint():
@@ -161,3 +161,60 @@ def test_a_restarted_server_rebuilds_from_its_journal(net):
         assert fresh.tags == tags
     finally:
         reborn.close()  # the fixture closes the first server again: close() is idempotent
+
+
+def test_the_client_notices_a_lost_server_and_resynchronises(net):
+    server, ss, cs, _, tmp_path = net
+    client = ModelClient(cs, "test")
+    client.submit([Append("a", Set("a", 1))])
+    assert client.connected
+    server.close()
+    start = time.monotonic()
+    assert wait_for(lambda: not client.connected, timeout=2.0)
+    lost_after = time.monotonic() - start
+    assert lost_after < 0.5  # on loopback this is well under 100 ms (see the notes)
+    # a batch the client never saw, accepted while it was away
+    with (tmp_path / "journal.jsonl").open("a") as f:
+        f.write(json.dumps(encode_changes([Append("b", Set("b", 2))], DEFAULT_REGISTRY)) + "\n")
+    reborn = ModelServer(ss, "test", journal=tmp_path / "journal.jsonl")
+    try:
+        assert wait_for(lambda: client.connected and client.data.get("b") == 2, timeout=5.0)
+    finally:
+        reborn.close()
+
+
+def test_kineverse_serve_runs_as_its_own_process_and_journals(tmp_path):
+    import subprocess
+    import sys
+
+    endpoint = free_endpoint()
+    journal = tmp_path / "j.jsonl"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "kineverse.cli._main",
+            "serve",
+            "--world",
+            "proc",
+            "--listen",
+            endpoint,
+            "--journal",
+            str(journal),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    session = open_session(connect=[endpoint])
+    try:
+        client = ModelClient(session, "proc", timeout=20.0)
+        assert client.submit([Append("a", Set("a", 41))]) == 1
+        assert wait_for(lambda: client.data.get("a") == 41)
+        proc.kill()  # SIGKILL: the acknowledged batch must be in the journal
+        proc.wait(timeout=10)
+        assert '"tag":"a"' in journal.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        session.close()

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import KineverseError
+from ._network import add_commands as add_network_commands
 from ._urdf import add_commands
 
 
@@ -125,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     gal.set_defaults(run=_demo_gallery)
     add_commands(commands)
+    add_network_commands(commands)
     return parser
 
 

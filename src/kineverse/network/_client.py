@@ -68,7 +68,13 @@ class ModelClient:
         if self.root:
             keys.append(self.keys.model(self.root))
         self._subscribers = [session.declare_subscriber(k, self._on_update) for k in keys]
+        #: True while the server's liveliness token is seen.
+        self.connected = False
         self.resync()
+        self.connected = True
+        self._liveliness = session.liveliness().declare_subscriber(
+            self.keys.alive, self._on_liveliness, history=True
+        )
 
     # -- synchronisation -----------------------------------------------------------------------
     def resync(self) -> None:
@@ -87,6 +93,22 @@ class ModelClient:
             pending, self._pending = self._pending or [], None
             for doc in sorted(pending, key=lambda d: d["version"]):
                 self._apply(doc)
+
+    def _on_liveliness(self, sample: Any) -> None:
+        import zenoh
+
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self.connected = False  # the server is gone: keep the mirror, wait for it
+        elif not self.connected:
+            # back (e.g. restarted from its journal): resynchronise outside Zenoh's thread
+            threading.Thread(target=self._reconnect, daemon=True).start()
+
+    def _reconnect(self) -> None:
+        try:
+            self.resync()
+            self.connected = True
+        except Exception:  # a background thread: the next liveliness change
+            pass  # (the server coming back) tries again; a closed session ends it
 
     def _on_update(self, sample: Any) -> None:
         try:
@@ -156,6 +178,7 @@ class ModelClient:
     def close(self) -> None:
         for s in self._subscribers:
             s.undeclare()
+        self._liveliness.undeclare()
 
 
 def _build(root: Path, data: Any) -> dict[str, Any]:
