@@ -227,3 +227,18 @@ def test_names_that_are_no_path_parts_are_escaped_and_restored():
     assert "cam%2Foptical" in m.get(path).links
     assert 'name="cam/optical"' in to_urdf(m, path)
     assert Path("r/links/cam%2Foptical") in m.paths("r/links", depth=1)
+
+
+@pytest.mark.parametrize("name", ["testbot", "fetch"])
+def test_a_loaded_robot_saves_and_loads_to_identical_kinematics(name):
+    import json
+
+    m1, path = load(URDFS[name], prefix=name)
+    m2 = Model.load(json.loads(json.dumps(m1.save())))
+    assert m2.tags == m1.tags and m2.constraints.keys() == m1.constraints.keys()
+    fk1 = ForwardKinematics(m1, path, backend="casadi")
+    fk2 = ForwardKinematics(m2, path, backend="casadi")
+    qs = np.random.default_rng(5).uniform(-1, 1, (10, len(fk1.symbols)))
+    np.testing.assert_allclose(fk1.batch(qs), fk2.batch(qs), atol=1e-12)
+    snapshot = Model.read_snapshot(json.loads(json.dumps(m1.snapshot(path))))
+    assert snapshot.links.keys() == m1.get(path).links.keys()

@@ -80,6 +80,7 @@ class Encoder:
                     "fields": {
                         f.name: self.encode(getattr(value, f.name), f"{where}/{f.name}")
                         for f in dataclasses.fields(value)
+                        if f.init  # init=False fields are derived and recomputed
                     },
                 }
         raise SerializationError(

@@ -1,0 +1,114 @@
+"""Network benchmark over real Zenoh sessions on loopback (one process, two sessions).
+
+apply → client callback latency, the late-joiner snapshot of the PR2 plus the IAI kitchen,
+operations per second submitted by one client, and the raw Zenoh query round trip in the
+same run for reference.
+
+Run: ``python bench/network_bench.py [--json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import socket
+import statistics
+import sys
+import threading
+import time
+import warnings
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from fk_bench import ROBOTS
+from kineverse.kinematics import parse_urdf, urdf_operations
+from kineverse.kinematics._urdf_read import read_urdf_text
+from kineverse.model import Append, Path, Set
+from kineverse.network import ModelClient, ModelServer, open_session
+
+
+def endpoint() -> str:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return f"tcp/127.0.0.1:{port}"
+
+
+def robot_ops(name: str, prefix: str) -> list:
+    text, base = read_urdf_text(ROBOTS[name][0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        robot = parse_urdf(text, base_dir=base, copy_visuals_to_collisions=name == "kitchen")
+    return urdf_operations(robot, Path(prefix))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print only the JSON object")
+    parser.add_argument("--samples", type=int, default=200)
+    args = parser.parse_args()
+    ep = endpoint()
+    ss, cs = open_session(listen=[ep]), open_session(connect=[ep])
+    time.sleep(0.3)
+    server = ModelServer(ss, "bench")
+    client = ModelClient(cs, "bench")
+
+    # raw Zenoh query round trip, same sessions
+    q = ss.declare_queryable("bench/echo", lambda query: query.reply(query.key_expr, "x"))
+    for _ in range(20):
+        list(cs.get("bench/echo", timeout=2.0))
+    rtts = []
+    for _ in range(args.samples):
+        start = time.perf_counter()
+        list(cs.get("bench/echo", timeout=2.0))
+        rtts.append((time.perf_counter() - start) * 1e6)
+
+    # apply → callback: submit through a second client, time until the mirror's callback
+    client.submit([Append("counter", Set("counter", 0))])
+    arrived = threading.Event()
+    client.on_path("counter", lambda _p: arrived.set())
+    writer = ModelClient(cs, "bench")
+    latencies = []
+    for i in range(args.samples):
+        arrived.clear()
+        start = time.perf_counter()
+        writer.submit([Append(f"c{i}", Set("counter", i + 1))])
+        arrived.wait(2.0)
+        latencies.append((time.perf_counter() - start) * 1e6)
+
+    # operations per second from one client, one operation per batch
+    n = args.samples
+    start = time.perf_counter()
+    for i in range(n):
+        writer.submit([Append(f"o{i}", Set(f"o{i}", i))])
+    ops_per_s = n / (time.perf_counter() - start)
+
+    # late-joiner snapshot of the PR2 plus the kitchen
+    writer.submit(robot_ops("kitchen", "kitchen"))
+    writer.submit(robot_ops("pr2", "pr2"))
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        late = ModelClient(cs, "bench")
+        times.append((time.perf_counter() - start) * 1e3)
+        late.close()
+    q.undeclare()
+    report = {
+        "apply_to_callback_us": {
+            "p50": statistics.median(latencies),
+            "p99": sorted(latencies)[int(0.99 * (len(latencies) - 1))],
+        },
+        "snapshot_ms": statistics.median(times),
+        "ops_per_s": ops_per_s,
+        "zenoh_rtt_us": statistics.median(rtts),
+        "operations": len(server.model.tags),
+    }
+    server.close()
+    cs.close()
+    ss.close()
+    print(json.dumps(report) if args.json else json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
