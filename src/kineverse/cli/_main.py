@@ -13,40 +13,44 @@ from ._network import add_commands as add_network_commands
 from ._urdf import add_commands
 
 
-def _demo_diffdrive(args: argparse.Namespace) -> int:
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
+def _missing(modules: tuple[str, ...]) -> list[str]:
+    import importlib.util
+
+    return [m for m in modules if importlib.util.find_spec(m) is None]
+
+
+def _run_demo(name: str, needs: tuple[str, ...], extras: str, **kwargs: object) -> int:
+    """Run ``kineverse.demos.<name>.main(**kwargs)``, print its JSON summary."""
+    missing = _missing(needs)
+    if missing:
         print(
-            "kineverse demo diffdrive needs matplotlib: pip install 'kineverse[plot]'",
+            f"kineverse demo {name} needs {', '.join(missing)}: pip install 'kineverse[{extras}]'",
             file=sys.stderr,
         )
         return 2
-    from ..demos import diffdrive
+    import importlib
 
-    summary = diffdrive.main(args.out, steps=args.steps, dt=args.dt)
+    summary = importlib.import_module(f"kineverse.demos.{name}").main(**kwargs)
     print(json.dumps(summary))
     print(f"wrote {summary['figure']}", file=sys.stderr)
     return 0
+
+
+def _demo_diffdrive(args: argparse.Namespace) -> int:
+    return _run_demo(
+        "diffdrive", ("matplotlib",), "plot", out=args.out, steps=args.steps, dt=args.dt
+    )
 
 
 def _demo_lockbox(args: argparse.Namespace) -> int:
-    try:
-        import daqp  # noqa: F401
-        import matplotlib  # noqa: F401
-    except ImportError:
-        print(
-            "kineverse demo lockbox needs daqp and matplotlib: "
-            "pip install 'kineverse[motion,plot]'",
-            file=sys.stderr,
-        )
-        return 2
-    from ..demos import lockbox
-
-    summary = lockbox.main(args.out, dt=args.dt, iterations=args.iterations)
-    print(json.dumps(summary))
-    print(f"wrote {summary['figure']}", file=sys.stderr)
-    return 0
+    return _run_demo(
+        "lockbox",
+        ("daqp", "matplotlib"),
+        "motion,plot",
+        out=args.out,
+        dt=args.dt,
+        iterations=args.iterations,
+    )
 
 
 def _demo_gallery(args: argparse.Namespace) -> int:
