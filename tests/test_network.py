@@ -218,3 +218,20 @@ def test_kineverse_serve_runs_as_its_own_process_and_journals(tmp_path):
         if proc.poll() is None:
             proc.kill()
         session.close()
+
+
+def test_a_torn_last_journal_line_is_dropped_and_the_rest_replayed(tmp_path):
+    journal = tmp_path / "j.jsonl"
+    journal.write_text(
+        json.dumps(encode_changes([Append("a", Set("a", 1))], DEFAULT_REGISTRY))
+        + "\n"
+        + '{"v": 1, "changes": [{"kind": "app'
+    )
+    session = open_session(listen=[free_endpoint()])
+    try:
+        with pytest.warns(RuntimeWarning, match="torn last line"):
+            server = ModelServer(session, "torn", journal=journal)
+        assert server.model.tags == ["a"]
+        server.close()
+    finally:
+        session.close()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import threading
+import warnings
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -53,6 +54,7 @@ class ModelServer:
         self._lock = threading.Lock()
         self._journal = FilePath(journal) if journal is not None else None
         self._changed: set[Path] = set()
+        self._snapshots: dict[tuple[int, Path], str] = {}
         self.model.on_path("", lambda paths: self._changed.update(paths))
         if self._journal is not None and self._journal.exists():
             self._replay()
@@ -66,14 +68,24 @@ class ModelServer:
 
     def _replay(self) -> None:
         assert self._journal is not None
-        with self._journal.open() as f:
-            for number, line in enumerate(f, start=1):
-                if not line.strip():
-                    continue
-                try:
-                    self.model.change(decode_changes(parse(line), self.registry))
-                except KineverseError as exc:  # a torn last line from a crash is skipped
-                    raise KineverseError(f"journal {self._journal} line {number}: {exc}") from exc
+        lines = self._journal.read_text().splitlines()
+        for number, line in enumerate(lines, start=1):
+            if not line.strip():
+                continue
+            try:
+                doc = parse(line)
+            except ProtocolError as exc:
+                if number == len(lines):
+                    # a torn last line: written when the server died before fsync and
+                    # reply, so never acknowledged — dropping it loses nothing promised
+                    warnings.warn(
+                        f"journal {self._journal}: ignoring a torn last line",
+                        RuntimeWarning,
+                        stacklevel=2,
+                    )
+                    break
+                raise KineverseError(f"journal {self._journal} line {number}: {exc}") from exc
+            self.model.change(decode_changes(doc, self.registry))
 
     # -- handlers -----------------------------------------------------------------------------
     def _on_change(self, query: Any) -> None:
@@ -118,15 +130,24 @@ class ModelServer:
             doc: dict[str, Any] = parse(payload) if payload else {"v": PROTOCOL_VERSION}
             root = Path(str(doc.get("root", "")))
             with self._lock:
-                snap = self.model.snapshot(root) if self.model.has(root) or not root else None
-                reply = {
-                    "v": PROTOCOL_VERSION,
-                    "ok": True,
-                    "version": self.model.version,
-                    "root": str(root),
-                    "snapshot": snap,
-                }
-            query.reply(query.key_expr, json.dumps(reply))
+                key = (self.model.version, root)
+                text = self._snapshots.get(key)
+                if text is None:  # encoded once per model version and root
+                    snap = self.model.snapshot(root) if self.model.has(root) or not root else None
+                    text = json.dumps(
+                        {
+                            "v": PROTOCOL_VERSION,
+                            "ok": True,
+                            "version": self.model.version,
+                            "root": str(root),
+                            "snapshot": snap,
+                        }
+                    )
+                    self._snapshots = {
+                        k: v for k, v in self._snapshots.items() if k[0] == self.model.version
+                    }
+                    self._snapshots[key] = text
+            query.reply(query.key_expr, text)
         except Exception as exc:
             query.reply(query.key_expr, _error(exc))
 
