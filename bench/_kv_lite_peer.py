@@ -8,24 +8,14 @@ Usage: python _kv_lite_peer.py URDF EE_LINK
 import contextlib
 import io
 import json
-import statistics
 import sys
-import time
 
 import numpy as np
 
+from _timing import per_call_us  # beside this script: no kineverse import needed
+
 with contextlib.redirect_stdout(io.StringIO()):  # it prints a note when ROS is missing
     import kv_lite as kv
-
-
-def per_call_us(fn, arg, calls):
-    rounds = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn(arg)
-        rounds.append((time.perf_counter() - start) / calls * 1e6)
-    return statistics.median(rounds)
 
 
 def main():
@@ -45,8 +35,8 @@ def main():
     print(
         json.dumps(
             {
-                "fk_us": per_call_us(poses.unchecked_eval, x, 2000),
-                "jacobian_us": per_call_us(jac.unchecked_eval, xj, 2000),
+                "fk_us": per_call_us(lambda: poses.unchecked_eval(x), 2000),
+                "jacobian_us": per_call_us(lambda: jac.unchecked_eval(xj), 2000),
                 "links": len(robot.links),
             }
         )

@@ -15,7 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pathlib
 import statistics
+import sys
 import tempfile
 import time
 
@@ -23,6 +25,9 @@ import casadi as ca
 import numpy as np
 
 import kineverse.math as km
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from _timing import per_call_us
 
 AXES = ("z", "y", "x")
 
@@ -76,17 +81,6 @@ def timed(fn, repeat: int = 5) -> tuple[float, object]:
     return statistics.median(times), result
 
 
-def per_call(fn, x, calls: int) -> float:
-    """Median over 5 rounds of the mean time of one call, in µs."""
-    rounds = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn(x)
-        rounds.append((time.perf_counter() - start) / calls * 1e6)
-    return statistics.median(rounds)
-
-
 def bench_case(name: str, kv_outputs, ca_outputs, qs, q_sx, batch: int, check) -> dict:
     n = len(qs)
     rng = np.random.default_rng(0)
@@ -111,9 +105,9 @@ def bench_case(name: str, kv_outputs, ca_outputs, qs, q_sx, batch: int, check) -
         "plain_casadi_function": t_ca,
     }
     result["single_call_us"] = {
-        "kineverse_casadi": per_call(f_int, x, 5000),
-        "kineverse_c": per_call(f_c, x, 20000),
-        "plain_casadi_function": per_call(f_ca, x, 5000),
+        "kineverse_casadi": per_call_us(lambda: f_int(x), 5000),
+        "kineverse_c": per_call_us(lambda: f_c(x), 20000),
+        "plain_casadi_function": per_call_us(lambda: f_ca(x), 5000),
     }
     f_map = f_ca.map(batch)
     xs_t = xs.T.copy()

@@ -21,9 +21,8 @@ import warnings
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from fk_bench import ROBOTS
-from kineverse.kinematics import parse_urdf, urdf_operations
-from kineverse.kinematics._urdf_read import read_urdf_text
-from kineverse.model import Append, Path, Set
+from kineverse.kinematics import load_urdf
+from kineverse.model import Append, Model, Set
 from kineverse.network import ModelClient, ModelServer, open_session
 
 
@@ -36,11 +35,14 @@ def endpoint() -> str:
 
 
 def robot_ops(name: str, prefix: str) -> list:
-    text, base = read_urdf_text(ROBOTS[name][0])
+    """The tagged operations that load a robot, taken from a scratch model."""
+    scratch = Model()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        robot = parse_urdf(text, base_dir=base, copy_visuals_to_collisions=name == "kitchen")
-    return urdf_operations(robot, Path(prefix))
+        load_urdf(
+            scratch, ROBOTS[name][0], prefix=prefix, copy_visuals_to_collisions=name == "kitchen"
+        )
+    return [Append(tag, op) for tag, op in scratch.operations]
 
 
 def main() -> None:
