@@ -9,8 +9,29 @@ import pytest
 
 import kineverse.math as km
 from kineverse.errors import KineverseError
-from kineverse.model import DEFAULT_REGISTRY, Append, Apply, Model, Path, Set, SetConstraint
-from kineverse.network import ModelClient, ModelServer, encode_changes, open_session
+from kineverse.kinematics import Frame
+from kineverse.model import (
+    DEFAULT_REGISTRY,
+    Append,
+    Apply,
+    Create,
+    Model,
+    Path,
+    Replace,
+    Set,
+    SetConstraint,
+)
+from kineverse.network import (
+    FrameListener,
+    FramePublisher,
+    ModelClient,
+    ModelServer,
+    OperationsClient,
+    ServerError,
+    encode_changes,
+    joint_state_message,
+    open_session,
+)
 
 
 def free_endpoint():
@@ -235,3 +256,116 @@ def test_a_torn_last_journal_line_is_dropped_and_the_rest_replayed(tmp_path):
         server.close()
     finally:
         session.close()
+
+
+def test_the_operations_client_rebuilds_the_model_and_follows_changes(net):
+    server, _, cs, _, _ = net
+    writer = ModelClient(cs, "test")
+    writer.submit(operations(300))
+    ops = OperationsClient(cs, "test")
+    assert ops.model.tags == server.model.tags and ops.version == server.model.version
+    seen = []
+    ops.model.on_path("robot/v1", seen.append)
+    writer.submit([Append("late", Set("robot/v1", 42.0))])  # waits for its own mirror only
+    assert ops.wait_for(server.model.version, timeout=5.0)
+    assert ops.model.get("robot/v1") == 42.0 and seen
+    # a rebuild from the operations equals the server's model, constraints included
+    assert set(ops.model.constraints) == set(server.model.constraints)
+    assert ops.model.paths() == server.model.paths()
+    ops.close()
+
+
+def test_a_filtered_operations_client_holds_what_its_paths_depend_on(net):
+    _, _, cs, _, _ = net
+    writer = ModelClient(cs, "test")
+    writer.submit(
+        [
+            Append("a", Set("a", 1)),
+            Append("b", Set("b", 2)),
+            Append("c", Apply("c", "add", (Path("a"), 1))),
+        ]
+    )
+    ops = OperationsClient(cs, "test", paths=["c"])
+    assert ops.model.tags == ["a", "c"] and ops.model.get("c") == 2
+    writer.submit([Replace("a", Set("a", 10)), Append("d", Set("d", 0))])
+    assert wait_for(lambda: ops.model.get("c") == 11)
+    assert ops.model.tags == ["a", "c"] and not ops.model.has("d")
+    ops.close()
+
+
+def test_buffered_submission_is_one_atomic_batch(net):
+    server, _, cs, _, _ = net
+    ops = OperationsClient(cs, "test")
+    with ops.buffered():
+        ops.stage([Append("x", Set("x", 1))])
+        ops.stage([Append("y", Apply("y", "add", (Path("x"), 1)))])
+        assert server.model.tags == []  # nothing sent yet
+    assert server.model.tags == ["x", "y"] and ops.model.get("y") == 2
+    ops.stage([Append("bad", Apply("z", "identity", (Path("nowhere"),)))])
+    with pytest.raises(ServerError) as info:
+        ops.flush()
+    assert info.value.tag == "bad" and len(ops.staged) == 1  # kept for the user to fix
+    assert server.model.tags == ["x", "y"]
+    ops.close()
+
+
+def test_queries_for_paths_constraints_and_history(net):
+    server, _, cs, _, _ = net
+    client = ModelClient(cs, "test")
+    client.submit(operations(11))
+    assert client.paths("robot", depth=1) == server.model.paths("robot", 1)
+    q0 = km.Position("robot/q0")
+    found = client.server_constraints([q0])
+    assert list(found) == [Path("robot/limits/q0")]
+    assert found[Path("robot/limits/q0")].expr.is_identical(q0)
+    assert set(client.constraints_affecting([q0])) == {Path("robot/limits/q0")}
+    hits = []
+    client.on_constraints([q0], hits.append)
+    client.submit([Append("tight", SetConstraint("robot/limits/q0", -0.5, 0.5, q0))])
+    assert hits and float(hits[-1][Path("robot/limits/q0")].upper) == 0.5
+    doc = client.query(client.keys.history, {"paths": ["robot/limits/q5"]})["model"]
+    tags = [o["tag"] for o in doc["operations"]]
+    assert tags == server.model.dependencies(["robot/limits/q5"]) and "v3" not in tags
+    with pytest.raises(ServerError, match="depth"):
+        client.query(client.keys.paths, {"depth": "deep"})
+
+
+def test_the_frame_publisher_equals_local_forward_kinematics(net):
+    import numpy as np
+
+    from kineverse.kinematics import ForwardKinematics, load_urdf
+    from robots import URDFS
+
+    _, ss, cs, _, _ = net
+    scratch = Model()
+    load_urdf(scratch, URDFS["panda"], prefix="panda")
+    ModelClient(cs, "test").submit([Append(t, op) for t, op in scratch.operations])
+    publisher = FramePublisher(ss, "test", rate=50.0)
+    listener = FrameListener(cs, "test")
+    try:
+        fk = ForwardKinematics(scratch, "panda", backend="casadi")
+        values = {"panda_joint1": 0.3, "panda_joint4": -1.2, "panda/joints/panda_joint6": 1.0}
+        cs.put(listener.keys.joint_states, joint_state_message(values))
+        poses = fk.poses(
+            fk.vector({"panda_joint1": 0.3, "panda_joint4": -1.2, "panda_joint6": 1.0})
+        )
+        hand = "panda/links/panda_hand"
+        assert wait_for(
+            lambda: (
+                hand in listener.poses
+                and np.allclose(listener.poses[hand], poses["panda_hand"], atol=1e-6)
+            ),
+            timeout=5.0,
+        )
+        for name, T in poses.items():
+            assert np.abs(listener.poses[f"panda/links/{name}"] - T).max() < 1e-12
+        # static frames (the root link) come once, and late joiners get them by query
+        late = FrameListener(cs, "test")
+        assert np.allclose(late.poses["panda/links/panda_link0"], np.eye(4))
+        # model changes are followed live
+        ModelClient(cs, "test").submit([Append("extra", Create("marker", Frame(pose=np.eye(4))))])
+        assert wait_for(lambda: "marker" in listener.poses, timeout=5.0)
+        late.close()
+    finally:
+        listener.close()
+        publisher.close()

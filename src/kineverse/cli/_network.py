@@ -1,31 +1,37 @@
-"""``kineverse serve``: run a model server."""
+"""Network commands: ``kineverse serve``, ``upload``, ``list``, ``save``, ``load``, ``show``
+and ``publish-frames``."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import signal
 import sys
 import threading
+import warnings
+from pathlib import Path as FilePath
 from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..errors import KineverseError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
-def run_serve(args: argparse.Namespace) -> int:
-    from ..network import ModelServer, open_session
+def _session(args: argparse.Namespace, *, serve: bool = False) -> Any:
+    from ..network import open_session
 
     if args.config:
-        session = open_session(config_file=args.config)
-        where = f"config {args.config}"
-    else:
-        session = open_session(listen=[args.listen])
-        where = args.listen
-    server = ModelServer(session, args.world, journal=args.journal)
-    print(
-        f"kineverse: serving world {args.world!r} on {where} (model version "
-        f"{server.model.version}, {len(server.model.tags)} operations)",
-        flush=True,
-    )
+        return open_session(config_file=args.config)
+    if serve:
+        return open_session(listen=[args.listen])
+    return open_session(connect=[args.connect])
+
+
+def _wait_for_stop() -> None:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
@@ -33,10 +39,227 @@ def run_serve(args: argparse.Namespace) -> int:
             pass
     except KeyboardInterrupt:
         pass
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    from ..network import ModelServer
+
+    session = _session(args, serve=True)
+    server = ModelServer(session, args.world, journal=args.journal)
+    where = f"config {args.config}" if args.config else args.listen
+    print(
+        f"kineverse: serving world {args.world!r} on {where} (model version "
+        f"{server.model.version}, {len(server.model.tags)} operations)",
+        flush=True,
+    )
+    _wait_for_stop()
     server.close()
     session.close()
     print("kineverse: server stopped", file=sys.stderr)
     return 0
+
+
+class _Client:
+    """A model client for one command: opened, used, closed."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        from ..network import ModelClient
+
+        self.session = _session(args)
+        try:
+            self.client = ModelClient(
+                self.session, args.world, root=getattr(args, "root", ""), timeout=args.timeout
+            )
+        except BaseException:
+            self.session.close()
+            raise
+
+    def __enter__(self) -> Any:
+        return self.client
+
+    def __exit__(self, *_: Any) -> None:
+        self.client.close()
+        self.session.close()
+
+
+def _base_operations(args: argparse.Namespace, has_parent: bool) -> list[Any]:
+    """The URDF's operations, with the root link connected to ``--parent`` by a base
+    joint if ``--base`` is given (inserted right after the root link is created)."""
+    from ..kinematics import (
+        DiffDriveJoint,
+        FixedJoint,
+        Frame,
+        OmniBaseJoint,
+        insert_joint,
+        load_urdf,
+    )
+    from ..model import Append, Create, Model, Path
+
+    scratch = Model()
+    parent = Path(args.parent)
+    if args.base != "none":  # the parent frame (if the server has it, it stands in locally)
+        scratch.append(f"create {parent}", Create(parent, Frame()))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        prefix = load_urdf(scratch, args.file, prefix=args.prefix)
+    for w in caught:
+        print(f"kineverse: warning: {w.message}", file=sys.stderr)
+    if args.base != "none":
+        obj = scratch.get(prefix)
+        root = prefix / "links" / obj.root
+        name = str(prefix / "joints" / args.base_name)
+        joint: Any
+        if args.base == "fixed":
+            joint = FixedJoint(name, parent, root)
+        elif args.base == "omni":
+            joint = OmniBaseJoint(name, parent, root)
+        else:
+            joint = DiffDriveJoint(
+                name,
+                parent,
+                root,
+                wheel_radius=args.wheel_radius,
+                wheel_separation=args.wheel_separation,
+            )
+        insert_joint(scratch, name, joint, after=f"create {root}")
+    ops = scratch.operations
+    if args.base != "none" and has_parent:
+        ops = ops[1:]  # the server's parent frame is used
+    return [Append(tag, op) for tag, op in ops]
+
+
+def run_upload(args: argparse.Namespace) -> int:
+    with _Client(args) as client:
+        has_parent = args.base != "none" and client.has(args.parent)
+        changes = _base_operations(args, has_parent)
+        version = client.submit(changes)
+    print(
+        json.dumps({"operations": len(changes), "version": version, "prefix": args.prefix}),
+        flush=True,
+    )
+    return 0
+
+
+def run_list(args: argparse.Namespace) -> int:
+    with _Client(args) as client:
+        paths = client.paths(args.path, depth=args.depth)
+    for p in paths:
+        print(p)
+    return 0
+
+
+def run_save(args: argparse.Namespace) -> int:
+    with _Client(args) as client:
+        request = {"paths": args.path} if args.path else {}
+        doc = client.query(client.keys.history, request)["model"]
+    FilePath(args.file).write_text(json.dumps(doc))
+    print(f"kineverse: saved {len(doc['operations'])} operations to {args.file}", file=sys.stderr)
+    return 0
+
+
+def run_load(args: argparse.Namespace) -> int:
+    from ..model import Append, Model
+
+    try:
+        doc = json.loads(FilePath(args.file).read_text())
+    except (OSError, ValueError) as exc:
+        raise KineverseError(f"cannot read {args.file}: {exc}") from None
+    local = Model.load(doc)  # validates (types, sequence) before anything is sent
+    with _Client(args) as client:
+        version = client.submit([Append(t, op) for t, op in local.operations])
+    print(json.dumps({"operations": len(local.tags), "version": version}), flush=True)
+    return 0
+
+
+def run_show(args: argparse.Namespace) -> int:
+    args.root = args.path
+    with _Client(args) as client:
+        if not client.has(args.path):
+            raise KineverseError(f"the server's model has nothing at {args.path!r}")
+        value = client.get(args.path)
+    print(pretty(value))
+    return 0
+
+
+def pretty(value: Any, indent: int = 0) -> str:
+    """A readable multi-line rendering of a model value (expressions as formulas)."""
+    pad = "  " * indent
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        lines = [f"{type(value).__name__}"]
+        for f in dataclasses.fields(value):
+            lines.append(f"{pad}  {f.name}: {pretty(getattr(value, f.name), indent + 2)}")
+        return "\n".join(lines)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        return "\n" + "\n".join(f"{pad}  {k}: {pretty(v, indent + 1)}" for k, v in value.items())
+    if isinstance(value, km.Expr):
+        if value.is_scalar:
+            return str(value)
+        rows = [
+            "[" + ", ".join(str(value[i, j]) for j in range(value.shape[1])) + "]"
+            for i in range(value.shape[0])
+        ]
+        return "\n" + "\n".join(f"{pad}  {r}" for r in rows)
+    if isinstance(value, np.ndarray):
+        text = np.array2string(value, precision=6, suppress_small=True)
+        return text if value.ndim < 2 else "\n" + "\n".join(f"{pad}  {r}" for r in text.split("\n"))
+    if (
+        isinstance(value, (list, tuple))
+        and value
+        and not all(isinstance(v, (int, float, str)) for v in value)
+    ):
+        return "\n" + "\n".join(f"{pad}  - {pretty(v, indent + 2)}" for v in value)
+    return repr(value) if isinstance(value, str) else str(value)
+
+
+def run_publish_frames(args: argparse.Namespace) -> int:
+    from ..network import FramePublisher
+
+    session = _session(args)
+    publisher = FramePublisher(
+        session, args.world, root=args.root, rate=args.rate, timeout=args.timeout
+    )
+    print(
+        f"kineverse: publishing the frames of world {args.world!r} at {args.rate} Hz on "
+        f"{publisher.keys.frames} (static: {publisher.keys.frames_static}); joint states "
+        f"from {publisher.keys.joint_states}",
+        flush=True,
+    )
+    _wait_for_stop()
+    publisher.close()
+    session.close()
+    return 0
+
+
+def _connection(p: argparse.ArgumentParser, *, serve: bool = False) -> None:
+    p.add_argument("--world", default="default", help="world name (default: %(default)s)")
+    if serve:
+        p.add_argument(
+            "--listen",
+            default=DEFAULT_ENDPOINT,
+            metavar="ENDPOINT",
+            help="Zenoh endpoint to listen on (default: %(default)s)",
+        )
+    else:
+        p.add_argument(
+            "--connect",
+            default=DEFAULT_ENDPOINT,
+            metavar="ENDPOINT",
+            help="the server's Zenoh endpoint (default: %(default)s)",
+        )
+        p.add_argument(
+            "--timeout",
+            type=float,
+            default=5.0,
+            help="seconds to wait for the server (default: %(default)s)",
+        )
+    p.add_argument(
+        "--config",
+        default=None,
+        metavar="ZENOH.json5",
+        help="a Zenoh configuration (router/client mode, TLS, access control)",
+    )
 
 
 def add_commands(commands: Any) -> None:
@@ -46,20 +269,86 @@ def add_commands(commands: Any) -> None:
         description="Hold a model, apply change batches from clients atomically, journal "
         "them and publish the changes. Stops on Ctrl-C or SIGTERM.",
     )
-    serve.add_argument("--world", default="default", help="world name (default: %(default)s)")
+    _connection(serve, serve=True)
     serve.add_argument(
         "--journal", default=None, metavar="FILE", help="append-only journal; replayed on start"
     )
-    serve.add_argument(
-        "--listen",
-        default=DEFAULT_ENDPOINT,
-        metavar="ENDPOINT",
-        help="Zenoh endpoint to listen on (default: %(default)s)",
-    )
-    serve.add_argument(
-        "--config",
-        default=None,
-        metavar="ZENOH.json5",
-        help="a Zenoh configuration (router/client mode, TLS, access control)",
-    )
     serve.set_defaults(run=run_serve)
+
+    up = commands.add_parser(
+        "upload",
+        help="load a URDF into a running server",
+        description="Parse a URDF (or xacro) locally and submit its operations as one "
+        "atomic batch; optionally connect its root link to a parent frame by a base joint.",
+    )
+    up.add_argument("file", help="URDF or xacro file")
+    up.add_argument("--prefix", default=None, help="model path of the object (default: its name)")
+    up.add_argument(
+        "--base",
+        choices=("none", "fixed", "omni", "diff-drive"),
+        default="none",
+        help="base joint to the parent frame (default: %(default)s)",
+    )
+    up.add_argument(
+        "--parent", default="world", help="parent frame of the base joint (default: %(default)s)"
+    )
+    up.add_argument(
+        "--base-name", default="base", help="the base joint's name (default: %(default)s)"
+    )
+    up.add_argument("--wheel-radius", type=float, default=0.05, help="diff drive r [m]")
+    up.add_argument("--wheel-separation", type=float, default=0.4, help="diff drive L [m]")
+    _connection(up)
+    up.set_defaults(run=run_upload)
+
+    ls = commands.add_parser(
+        "list", help="list the server's model paths", description="List model paths."
+    )
+    ls.add_argument("path", nargs="?", default="", help="root (default: the whole model)")
+    ls.add_argument("--depth", type=int, default=1, help="levels below PATH (default: 1)")
+    _connection(ls)
+    ls.set_defaults(run=run_list)
+
+    save = commands.add_parser(
+        "save",
+        help="save the server's operations to a file",
+        description="Write the server's operation sequence (or only what --path values "
+        "depend on) as a kineverse.model JSON document.",
+    )
+    save.add_argument("file", help="JSON file to write")
+    save.add_argument(
+        "--path", action="append", default=None, help="save what this path needs (repeatable)"
+    )
+    _connection(save)
+    save.set_defaults(run=run_save)
+
+    load = commands.add_parser(
+        "load",
+        help="append a saved model's operations to a server",
+        description="Validate a kineverse.model document locally, then submit its "
+        "operations as one atomic batch.",
+    )
+    load.add_argument("file", help="a file written by 'kineverse save' or Model.save()")
+    _connection(load)
+    load.set_defaults(run=run_load)
+
+    show = commands.add_parser(
+        "show",
+        help="print one model value",
+        description="Print the value at PATH (expressions pretty-printed).",
+    )
+    show.add_argument("path", help="model path, e.g. pr2/joints/torso_lift_joint")
+    _connection(show)
+    show.set_defaults(run=run_show)
+
+    pf = commands.add_parser(
+        "publish-frames",
+        help="publish the poses of the model's frames (robot_state_publisher)",
+        description="Mirror the served model, take joint states from "
+        "kineverse/<world>/joint_states ({'v': 1, 'name': [...], 'position': [...]}) and "
+        "publish T_world_frame of every frame at a fixed rate; static frames once (and to "
+        "late joiners on query). Stops on Ctrl-C or SIGTERM.",
+    )
+    pf.add_argument("--root", default="", help="only frames below this path")
+    pf.add_argument("--rate", type=float, default=30.0, help="Hz (default: %(default)s)")
+    _connection(pf)
+    pf.set_defaults(run=run_publish_frames)

@@ -111,6 +111,8 @@ def to_json(tree: Any) -> dict[str, Any]:
 
 
 def _node_table(exprs: list[Expr], custom_index: dict[int, int]) -> tuple[list, list[list[int]]]:
+    if not exprs:
+        return [], []
     flat = [ca.densify(ca.vec(e.sx.T)) for e in exprs]  # row-major elements
     out = ca.vertcat(*flat) if flat else ca.SX(0, 1)
     inputs = ca.symvar(out)

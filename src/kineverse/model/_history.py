@@ -119,16 +119,25 @@ def _check_tag(tag: Any) -> str:
 
 
 def plan(
-    sequence: Sequence[tuple[str, Operation]], changes: Iterable[Change]
-) -> list[tuple[str, Operation]]:
-    """The sequence after ``changes`` (applied in order); validates tags and references."""
+    sequence: Sequence[tuple[str, Operation]],
+    changes: Iterable[Change],
+    tags: set[str] | None = None,
+) -> tuple[list[tuple[str, Operation]], set[str], int]:
+    """The sequence after ``changes`` (applied in order), its tag set and the first
+    position that differs from ``sequence``; validates tags and references. ``tags``: the
+    tags of ``sequence`` if the caller has them."""
     seq = list(sequence)
-    tags = {t for t, _ in seq}
+    first = len(seq)
+    tags = {t for t, _ in seq} if tags is None else set(tags)
+    order: list[str] | None = None  # tags in sequence order, built on first lookup
 
     def position(tag: str, role: str) -> int:
+        nonlocal order
         if tag not in tags:
             raise HistoryError(f"{role}: unknown tag {tag!r}", tag=tag)
-        return next(i for i, (t, _) in enumerate(seq) if t == tag)
+        if order is None:
+            order = [t for t, _ in seq]
+        return order.index(tag)
 
     def new(tag: str, op: Any, role: str) -> None:
         _check_tag(tag)
@@ -140,12 +149,21 @@ def plan(
     for change in changes:
         if isinstance(change, Append):
             new(change.tag, change.op, "append")
+            first = min(first, len(seq))
             seq.append((change.tag, change.op))
+            if order is not None:
+                order.append(change.tag)
+            tags.add(change.tag)
         elif isinstance(change, (InsertBefore, InsertAfter)):
             role = "insert before" if isinstance(change, InsertBefore) else "insert after"
             at = position(change.ref, f"{role} {change.ref!r}")
             new(change.tag, change.op, role)
-            seq.insert(at if isinstance(change, InsertBefore) else at + 1, (change.tag, change.op))
+            at = at if isinstance(change, InsertBefore) else at + 1
+            first = min(first, at)
+            seq.insert(at, (change.tag, change.op))
+            assert order is not None
+            order.insert(at, change.tag)
+            tags.add(change.tag)
         elif isinstance(change, Replace):
             at = position(change.tag, "replace")
             if not isinstance(change.op, Operation):
@@ -153,12 +171,17 @@ def plan(
                     f"replace {change.tag!r}: {change.op!r} is not an Operation", tag=change.tag
                 )
             seq[at] = (change.tag, change.op)
+            first = min(first, at)
         elif isinstance(change, Delete):
-            seq.pop(position(change.tag, "remove"))
+            at = position(change.tag, "remove")
+            seq.pop(at)
+            first = min(first, at)
+            assert order is not None
+            order.pop(at)
+            tags.discard(change.tag)
         else:
             raise HistoryError(f"unknown change {change!r}")
-        tags = {t for t, _ in seq}
-    return seq
+    return seq, tags, first
 
 
 class History:
@@ -167,6 +190,8 @@ class History:
     def __init__(self) -> None:
         self._entries: list[_Entry] = []
         self._states: list[dict[str, Any]] = []
+        self._sequence: list[tuple[str, Operation]] = []
+        self._tags: set[str] = set()
         self.stats = ChangeStats(0, 0, (), 0)
 
     @property
@@ -176,7 +201,7 @@ class History:
 
     @property
     def sequence(self) -> list[tuple[str, Operation]]:
-        return [(e.tag, e.op) for e in self._entries]
+        return list(self._sequence)
 
     def __len__(self) -> int:
         return len(self._entries)
@@ -184,20 +209,15 @@ class History:
     def change(self, changes: Iterable[Change]) -> tuple[set[Path], list[OperationEvent]]:
         """Apply ``changes`` atomically; returns the changed paths and operation events.
 
+        The bookkeeping outside the re-run part is list slicing (no per-operation Python
+        work), so appending to a long history costs what the new operations cost.
+
         Raises:
             HistoryError: naming the tag, operation and path at fault; nothing changed.
         """
-        old_seq = self.sequence
-        seq = plan(old_seq, changes)
+        old_seq = self._sequence
+        seq, tags, k = plan(old_seq, changes, self._tags)  # seq[:k] == old_seq[:k]
         old_entries, old_states = self._entries, self._states
-        k = 0
-        while (
-            k < len(seq)
-            and k < len(old_entries)
-            and seq[k][0] == old_entries[k].tag
-            and seq[k][1] is old_entries[k].op
-        ):
-            k += 1
         records = {e.tag: e for e in old_entries[k:]}
         entries, states = old_entries[:k], old_states[:k]
         state = states[-1] if states else _EMPTY
@@ -212,11 +232,13 @@ class History:
             states.append(state)
         old_final = old_states[-1] if old_states else _EMPTY
         self._entries, self._states = entries, states
+        self._sequence, self._tags = seq, tags
         self.stats = ChangeStats(len(rerun), len(seq) - k - len(rerun), tuple(rerun), k)
         candidates = {p for e in old_entries[k:] for p in e.outputs}
         candidates.update(p for e in entries[k:] for p in e.outputs)
         changed = {p for p in candidates if not _same(lookup(old_final, p), lookup(self.state, p))}
-        return changed, _operation_events(old_seq, seq)
+        # the first k positions are the same (tag, op) before and after
+        return changed, _operation_events(old_seq[k:], seq[k:])
 
     @staticmethod
     def _reuse(record: _Entry | None, op: Operation, state: Any) -> _Entry | None:

@@ -1,7 +1,14 @@
 """The network layer: a model server and clients over Eclipse Zenoh (DESIGN §6).
-Needs the ``network`` extra (eclipse-zenoh). Work in progress: see docs/protocol.md."""
+Needs the ``network`` extra (eclipse-zenoh). See docs/protocol.md."""
 
 from ._client import ModelClient as ModelClient
+from ._client import OperationsClient as OperationsClient
+from ._client import ServerError as ServerError
+from ._frames import FrameListener as FrameListener
+from ._frames import FramePublisher as FramePublisher
+from ._frames import joint_state_message as joint_state_message
+from ._frames import matrices_from_poses as matrices_from_poses
+from ._frames import poses_from_matrices as poses_from_matrices
 from ._protocol import PROTOCOL_VERSION as PROTOCOL_VERSION
 from ._protocol import Keys as Keys
 from ._protocol import ProtocolError as ProtocolError

@@ -1,7 +1,9 @@
-"""The model client: mirrors a model (or a subtree) from a server.
+"""Clients of a model server: a data mirror (:class:`ModelClient`) and an operations
+mirror that rebuilds the model locally (:class:`OperationsClient`).
 
-A late joiner subscribes first, then asks for a snapshot with its version and applies
-only the updates newer than it — no gap, no duplicate, in order.
+Both subscribe first, then ask for a snapshot with its version and apply only the
+updates newer than it — no gap, no duplicate, in order. Both watch the server's
+liveliness token and resynchronise when it comes back.
 """
 
 from __future__ import annotations
@@ -9,13 +11,19 @@ from __future__ import annotations
 import json
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
+from .. import math as km
 from ..errors import KineverseError
 from ..model import (
     DEFAULT_REGISTRY,
+    Append,
     Change,
+    Constraint,
+    Delete,
+    Encoder,
     Model,
     Path,
     PathLike,
@@ -24,75 +32,48 @@ from ..model import (
     tree_remove,
     tree_set,
 )
-from ._protocol import PROTOCOL_VERSION, Keys, encode_changes, parse
+from ..model._constraint import ConstraintIndex, find_constraints
+from ..model._tree import MISSING, lookup
+from ._protocol import PROTOCOL_VERSION, Keys, decode_changes, decode_value, encode_changes, parse
 
-__all__ = ["ModelClient"]
-
-
-def _set(tree: dict, path: Path, value: Any) -> dict:
-    if value is _DELETED:
-        try:
-            return tree_remove(tree, path)
-        except KineverseError:
-            return tree
-    return tree_set(tree, path, value)
+__all__ = ["ModelClient", "OperationsClient", "ServerError"]
 
 
-_DELETED = object()
+class ServerError(KineverseError):
+    """The server rejected a request; ``kind`` is the server's error type, ``tag`` the
+    offending operation's tag (if any)."""
+
+    def __init__(self, kind: str, message: str, tag: str | None = None) -> None:
+        super().__init__(f"server: {kind}: {message}")
+        self.kind, self.tag = kind, tag
 
 
-class ModelClient:
-    """Mirrors ``root`` of the model served under ``kineverse/<world>``."""
+class _Peer:
+    """What both clients share: queries with retries, submission, liveliness."""
 
-    def __init__(
-        self,
-        session: Any,
-        world: str = "default",
-        *,
-        root: PathLike = "",
-        registry: Registry = DEFAULT_REGISTRY,
-        timeout: float = 5.0,
-    ) -> None:
+    def __init__(self, session: Any, world: str, registry: Registry, timeout: float) -> None:
         self.session = session
         self.keys = Keys(world)
-        self.root = Path(root)
         self.registry = registry
         self.timeout = timeout
+        #: The server's model version this mirror reflects.
         self.version = -1
-        self._snapshot_version = -1
-        self._data: dict[str, Any] = {}
-        self._lock = threading.Lock()
-        self._pending: list[dict] | None = []
-        self._callbacks: list[tuple[Path, Callable[[Path], Any]]] = []
-        keys = [self.keys.subtree(self.root)]
-        if self.root:
-            keys.append(self.keys.model(self.root))
-        self._subscribers = [session.declare_subscriber(k, self._on_update) for k in keys]
         #: True while the server's liveliness token is seen.
         self.connected = False
+        self._lock = threading.RLock()
+        self._staged: list[Change] = []
+        self._subscribers: list[Any] = []
+        self._applied = threading.Condition(self._lock)
+
+    def _start(self) -> None:
         self.resync()
         self.connected = True
-        self._liveliness = session.liveliness().declare_subscriber(
+        self._liveliness = self.session.liveliness().declare_subscriber(
             self.keys.alive, self._on_liveliness, history=True
         )
 
-    # -- synchronisation -----------------------------------------------------------------------
-    def resync(self) -> None:
-        """Take a fresh snapshot, then the updates after it."""
-        with self._lock:
-            self._pending = []
-        reply = self._query(self.keys.snapshot, {"v": PROTOCOL_VERSION, "root": str(self.root)})
-        snap = reply.get("snapshot")
-        data = Model.read_snapshot(snap, registry=self.registry) if snap else None
-        with self._lock:
-            self.version = self._snapshot_version = int(reply["version"])
-            tree: dict[str, Any] = {}
-            if data is not None:
-                tree = _build(self.root, data)
-            self._data = tree
-            pending, self._pending = self._pending or [], None
-            for doc in sorted(pending, key=lambda d: d["version"]):
-                self._apply(doc)
+    def resync(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
 
     def _on_liveliness(self, sample: Any) -> None:
         import zenoh
@@ -110,9 +91,158 @@ class ModelClient:
         except Exception:  # a background thread: the next liveliness change
             pass  # (the server coming back) tries again; a closed session ends it
 
+    def _background_resync(self) -> None:
+        threading.Thread(target=self._reconnect, daemon=True).start()
+
+    def query(self, key: str, doc: dict[str, Any]) -> dict[str, Any]:
+        """Ask the server; retried until ``timeout`` (its queryables may still be on their
+        way to this session, e.g. right after it started).
+
+        Raises:
+            ServerError: the server answered with an error.
+            KineverseError: no server answered in time.
+        """
+        payload = json.dumps({"v": PROTOCOL_VERSION, **doc})
+        deadline = time.monotonic() + self.timeout
+        while True:
+            remaining = max(0.05, deadline - time.monotonic())
+            for r in self.session.get(key, payload=payload, timeout=remaining):
+                if r.ok is not None:
+                    answer = parse(r.ok.payload.to_bytes())
+                    if not answer.get("ok"):
+                        err = answer.get("error", {})
+                        raise ServerError(
+                            str(err.get("type")), str(err.get("message")), err.get("tag")
+                        )
+                    return answer
+            if time.monotonic() >= deadline:
+                raise KineverseError(
+                    f"no server answered {key} within {self.timeout} s; "
+                    "is `kineverse serve` running and reachable?"
+                )
+            time.sleep(0.05)
+
+    def _wait_reflected(self, reply: dict[str, Any]) -> None:
+        self.wait_for(int(reply["version"]))
+
+    def _notice(self, version: int, *, exact: bool = False) -> None:
+        self.version = version if exact else max(self.version, version)
+        self._applied.notify_all()
+
+    def wait_for(self, version: int, timeout: float | None = None) -> bool:
+        """Wait until this mirror reflects model ``version``; False on timeout."""
+        with self._applied:
+            return self._applied.wait_for(
+                lambda: self.version >= version, self.timeout if timeout is None else timeout
+            )
+
+    # -- submitting ---------------------------------------------------------------------------
+    def submit(self, changes: Iterable[Change], *, wait: bool = True) -> int:
+        """Send a batch to the server, which decides its place in the order, applies it
+        atomically and journals it. Returns the model version it produced; with ``wait``
+        the mirror reflects it when this returns.
+
+        Raises:
+            ServerError: the batch was rejected (nothing changed); ``tag`` names the call.
+        """
+        reply = self.query(self.keys.change, encode_changes(list(changes), self.registry))
+        if wait:
+            self._wait_reflected(reply)
+        return int(reply["version"])
+
+    def stage(self, changes: Iterable[Change]) -> None:
+        """Buffer changes locally; :meth:`flush` sends them as one batch."""
+        self._staged.extend(changes)
+
+    @property
+    def staged(self) -> list[Change]:
+        return list(self._staged)
+
+    def flush(self, *, wait: bool = True) -> int | None:
+        """Submit the staged changes as one atomic batch (None if there are none). On a
+        rejection they stay staged."""
+        if not self._staged:
+            return None
+        version = self.submit(self._staged, wait=wait)
+        self._staged = []
+        return version
+
+    @contextmanager
+    def buffered(self) -> Iterator[None]:
+        """``with client.buffered(): client.stage(...)`` — flushed at the end of the block,
+        discarded if it raises."""
+        before = len(self._staged)
+        try:
+            yield
+        except BaseException:
+            del self._staged[before:]
+            raise
+        self.flush()
+
+    def close(self) -> None:
+        """Stop mirroring (idempotent); the session stays open."""
+        for s in self._subscribers:
+            s.undeclare()
+        self._subscribers = []
+        if getattr(self, "_liveliness", None) is not None:
+            self._liveliness.undeclare()
+            self._liveliness = None
+
+
+_DELETED = object()
+
+
+class ModelClient(_Peer):
+    """Mirrors the data at ``root`` of the model served under ``kineverse/<world>``."""
+
+    def __init__(
+        self,
+        session: Any,
+        world: str = "default",
+        *,
+        root: PathLike = "",
+        registry: Registry = DEFAULT_REGISTRY,
+        timeout: float = 5.0,
+    ) -> None:
+        super().__init__(session, world, registry, timeout)
+        self.root = Path(root)
+        self._snapshot_version = -1
+        self._data: dict[str, Any] = {}
+        self._constraints = ConstraintIndex()
+        self._pending: list[dict] | None = []
+        self._callbacks: list[tuple[Path, Callable[[Path], Any]]] = []
+        self._constraint_callbacks: list[tuple[frozenset[km.Symbol], Callable[..., Any]]] = []
+        self._path_versions: dict[Path, int] = {}
+        # one subscriber (``root/**`` matches ``root`` too): Zenoh delivers one
+        # subscriber's samples in order, two subscribers' samples in any order
+        self._subscribers = [
+            session.declare_subscriber(self.keys.subtree(self.root), self._on_update)
+        ]
+        self._start()
+
+    def resync(self) -> None:
+        """Take a fresh snapshot, then the updates after it."""
+        with self._lock:
+            self._pending = []
+        reply = self.query(self.keys.snapshot, {"root": str(self.root)})
+        snap = reply.get("snapshot")
+        data = Model.read_snapshot(snap, registry=self.registry) if snap else None
+        with self._lock:
+            self._snapshot_version = int(reply["version"])
+            self._path_versions = {}
+            self._data = _build(self.root, data) if data is not None else {}
+            self._constraints = ConstraintIndex()
+            for path, c in find_constraints(self._data, Path()):
+                self._constraints.add(path, c)
+            pending, self._pending = self._pending or [], None
+            self._notice(self._snapshot_version, exact=True)
+            for doc in sorted(pending, key=lambda d: d["version"]):
+                self._apply(doc)
+
     def _on_update(self, sample: Any) -> None:
         try:
             doc = parse(sample.payload.to_bytes())
+            int(doc["version"])
         except Exception:
             return  # not ours or malformed: ignore, the server's snapshot stays the truth
         with self._lock:
@@ -130,55 +260,196 @@ class ModelClient:
             if doc.get("deleted")
             else Model.read_snapshot(doc["snapshot"], registry=self.registry)
         )
+        touched: set[km.Symbol] = set()
+        for p, c in find_constraints(lookup(self._data, path), path):
+            self._constraints.discard(p)
+            touched |= c.symbols
         self._data = _set(self._data, path, value)
-        self.version = max(self.version, int(doc["version"]))
+        for p, c in find_constraints(lookup(self._data, path), path):
+            self._constraints.add(p, c)
+            touched |= c.symbols
+        self._path_versions[path] = int(doc["version"])
+        self._notice(int(doc["version"]))
         for registered, callback in list(self._callbacks):
             if registered.overlaps(path):
                 callback(path)
+        for symbols, on_constraints in list(self._constraint_callbacks):
+            if symbols & touched:
+                on_constraints(self._constraints.affecting(symbols))
 
-    def _query(self, key: str, doc: dict) -> dict:
-        """Ask the server; retried until ``timeout`` (its queryables may still be on their
-        way to this session, e.g. right after it started)."""
-        payload = json.dumps(doc)
-        deadline = time.monotonic() + self.timeout
-        while True:
-            remaining = max(0.05, deadline - time.monotonic())
-            for r in self.session.get(key, payload=payload, timeout=remaining):
-                if r.ok is not None:
-                    answer = parse(r.ok.payload.to_bytes())
-                    if not answer.get("ok"):
-                        err = answer.get("error", {})
-                        raise KineverseError(f"server: {err.get('type')}: {err.get('message')}")
-                    return answer
-            if time.monotonic() >= deadline:
-                raise KineverseError(
-                    f"no server answered {key} within {self.timeout} s; "
-                    "is `kineverse serve` running and reachable?"
-                )
-            time.sleep(0.05)
+    def _reflects(self, version: int, changed: list[str]) -> bool:
+        """Whether the updates of batch ``version`` (its ``changed`` paths) are here."""
+        if self._snapshot_version >= version:
+            return True
+        return all(
+            self._path_versions.get(p, -1) >= version
+            for p in map(Path, changed)
+            if self.root.is_prefix_of(p) or not self.root
+        )
+
+    def _wait_reflected(self, reply: dict[str, Any]) -> None:
+        version, changed = int(reply["version"]), reply.get("changed", [])
+        with self._applied:
+            self._applied.wait_for(lambda: self._reflects(version, changed), self.timeout)
 
     # -- use -----------------------------------------------------------------------------------
     def get(self, path: PathLike) -> Any:
+        """The mirrored value at ``path``; raises PathError naming the missing part."""
         with self._lock:
             return tree_get(self._data, Path(path))
 
+    def has(self, path: PathLike) -> bool:
+        return lookup(self._data, Path(path)) is not MISSING
+
     @property
     def data(self) -> dict[str, Any]:
+        """The mirrored data tree (read only)."""
         return self._data
+
+    def constraints_affecting(self, symbols: Iterable[km.Symbol]) -> dict[Path, Constraint]:
+        """The mirrored constraints mentioning any of ``symbols``."""
+        with self._lock:
+            return self._constraints.affecting(symbols)
 
     def on_path(self, path: PathLike, callback: Callable[[Path], Any]) -> None:
         """Call ``callback(changed_path)`` for updates at, below or above ``path``."""
         self._callbacks.append((Path(path), callback))
 
-    def submit(self, changes: list[Change]) -> int:
-        """Send a batch to the server; returns the model version it produced."""
-        reply = self._query(self.keys.change, encode_changes(changes, self.registry))
-        return int(reply["version"])
+    def on_constraints(
+        self, symbols: Iterable[km.Symbol], callback: Callable[[dict[Path, Constraint]], Any]
+    ) -> None:
+        """Call ``callback(constraints_affecting(symbols))`` when an update touches them."""
+        self._constraint_callbacks.append((frozenset(symbols), callback))
 
-    def close(self) -> None:
-        for s in self._subscribers:
-            s.undeclare()
-        self._liveliness.undeclare()
+    def paths(self, root: PathLike = "", depth: int | None = None) -> list[Path]:
+        """The server's paths below ``root`` down to ``depth`` levels (a query)."""
+        reply = self.query(self.keys.paths, {"root": str(Path(root)), "depth": depth})
+        return [Path(p) for p in reply["paths"]]
+
+    def server_constraints(self, symbols: Iterable[km.Symbol] | None = None) -> dict:
+        """The server's constraints affecting ``symbols`` (all if None), a query."""
+        request = {} if symbols is None else {"symbols": [s.name for s in symbols]}
+        found = decode_value(
+            self.query(self.keys.constraints, request)["constraints"], self.registry
+        )
+        return {Path(p): c for p, c in found.items()}
+
+
+class OperationsClient(_Peer):
+    """Mirrors the operation sequence of the server (all of it, or what ``paths`` depend
+    on) and rebuilds the model locally in :attr:`model`, a full :class:`Model` whose
+    events fire as the server's model changes.
+
+    A batch published by the server is applied locally as it was applied there; a gap in
+    the versions (a lost message) or a filtered mirror triggers a fresh history query.
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        world: str = "default",
+        *,
+        paths: Iterable[PathLike] | None = None,
+        registry: Registry = DEFAULT_REGISTRY,
+        timeout: float = 5.0,
+    ) -> None:
+        super().__init__(session, world, registry, timeout)
+        self.paths = None if paths is None else [str(Path(p)) for p in paths]
+        #: The locally rebuilt model (its own ``version`` counts local changes).
+        self.model = Model(registry=registry)
+        self._pending: list[dict] | None = []
+        self._resyncing = threading.Lock()
+        self._subscribers = [session.declare_subscriber(self.keys.ops, self._on_ops)]
+        self._start()
+
+    def resync(self) -> None:
+        """Fetch the (filtered) history and bring the local model to it."""
+        with self._resyncing:
+            with self._lock:
+                if self._pending is None:
+                    self._pending = []  # messages from now on wait for the history
+            request = {} if self.paths is None else {"paths": self.paths}
+            reply = self.query(self.keys.history, request)
+            fresh = Model.load(reply["model"], registry=self.registry)
+            with self._lock:
+                self._adopt(fresh.operations)
+                self._notice(int(reply["version"]), exact=True)
+                pending, self._pending = self._pending or [], None
+                for doc in sorted(pending, key=lambda d: d["version"]):
+                    self._apply(doc)
+
+    def _adopt(self, sequence: list[tuple[str, Any]]) -> None:
+        """Make the local sequence ``sequence``: keep the shared prefix, redo the rest."""
+        mine = self.model.operations
+        k = 0
+        encode = self.registry.name_of_operation
+        while (
+            k < min(len(mine), len(sequence))
+            and mine[k][0] == sequence[k][0]
+            and encode(type(mine[k][1])) == encode(type(sequence[k][1]))
+            and _same_params(mine[k][1], sequence[k][1], self.registry)
+        ):
+            k += 1
+        changes: list[Change] = [Delete(t) for t, _ in mine[k:]]
+        changes += [Append(t, op) for t, op in sequence[k:]]
+        if changes:
+            self.model.change(changes)
+            self.model.dispatch_events()
+
+    def _on_ops(self, sample: Any) -> None:
+        try:
+            doc = parse(sample.payload.to_bytes())
+            int(doc["version"])
+        except Exception:
+            return
+        with self._lock:
+            if self._pending is not None:
+                self._pending.append(doc)
+                return
+            self._apply(doc)
+
+    def _apply(self, doc: dict) -> None:
+        version = int(doc["version"])
+        if version <= self.version:
+            return  # already in
+        if self.paths is None and version == self.version + 1:
+            try:
+                self.model.change(decode_changes(doc, self.registry))
+            except KineverseError:
+                pass  # cannot happen if in sync; the server's history is the truth
+            else:
+                self._notice(version)
+                self.model.dispatch_events()
+                return
+        # filtered: what our paths depend on may have changed anywhere; a gap: a message
+        # was lost. Either way, ask for the history (once; later messages wait for it).
+        if self._pending is None:
+            self._pending = []
+            self._background_resync()
+        self._pending.append(doc)
+
+    @property
+    def operations(self) -> list[tuple[str, Any]]:
+        return self.model.operations
+
+
+def _same_params(a: Any, b: Any, registry: Registry) -> bool:
+    """Whether two operations encode to the same document."""
+    if a is b:
+        return True
+    ea, eb = Encoder(registry), Encoder(registry)
+    pa = {k: ea.encode(v) for k, v in a.params().items()}
+    pb = {k: eb.encode(v) for k, v in b.params().items()}
+    return pa == pb and ea.expr_table() == eb.expr_table()
+
+
+def _set(tree: dict, path: Path, value: Any) -> dict:
+    if value is _DELETED:
+        try:
+            return tree_remove(tree, path)
+        except KineverseError:
+            return tree
+    return tree_set(tree, path, value)
 
 
 def _build(root: Path, data: Any) -> dict[str, Any]:

@@ -26,8 +26,12 @@ __all__ = [
     "Keys",
     "ProtocolError",
     "decode_changes",
+    "decode_value",
     "encode_changes",
+    "encode_value",
+    "field",
     "parse",
+    "strings",
 ]
 
 PROTOCOL_VERSION = 1
@@ -48,7 +52,13 @@ class Keys:
         self.change = f"{self.root}/rpc/change"
         self.snapshot = f"{self.root}/rpc/snapshot"
         self.ops = f"{self.root}/ops"
+        self.paths = f"{self.root}/rpc/paths"
+        self.constraints = f"{self.root}/rpc/constraints"
+        self.history = f"{self.root}/rpc/history"
         self.alive = f"{self.root}/server"
+        self.joint_states = f"{self.root}/joint_states"
+        self.frames = f"{self.root}/frames"
+        self.frames_static = f"{self.root}/frames_static"
 
     def model(self, path: Path) -> str:
         """The key of one model path (its updates)."""
@@ -57,6 +67,46 @@ class Keys:
     def subtree(self, path: Path) -> str:
         """The key expression of a subtree's updates."""
         return f"{self.root}/model/**" if not path else f"{self.root}/model/{path}/**"
+
+
+def field(doc: Mapping[str, Any], name: str, kind: type | tuple[type, ...], default: Any) -> Any:
+    """``doc[name]`` checked to be a ``kind`` (``default`` if absent); else ProtocolError."""
+    value = doc.get(name, default)
+    if value is default:
+        return value
+    if not isinstance(value, kind) or (isinstance(value, bool) and bool not in _tuple(kind)):
+        raise ProtocolError(f"{name!r} must be {_names(kind)}, got {type(value).__name__}")
+    return value
+
+
+def _tuple(kind: type | tuple[type, ...]) -> tuple[type, ...]:
+    return kind if isinstance(kind, tuple) else (kind,)
+
+
+def _names(kind: type | tuple[type, ...]) -> str:
+    return " or ".join(k.__name__ for k in _tuple(kind))
+
+
+def strings(doc: Mapping[str, Any], name: str) -> list[str] | None:
+    """``doc[name]`` as a list of strings, None if absent."""
+    value = field(doc, name, list, None)
+    if value is not None and not all(isinstance(v, str) for v in value):
+        raise ProtocolError(f"{name!r} must be a list of strings")
+    return value
+
+
+def encode_value(value: Any, registry: Registry) -> dict[str, Any]:
+    """Any model value (with expressions) as ``{"data": ..., "exprs": table}``."""
+    enc = Encoder(registry)
+    data = enc.encode(value)
+    return {"data": data, "exprs": enc.expr_table()}
+
+
+def decode_value(doc: Any, registry: Registry) -> Any:
+    """The value of an :func:`encode_value` document."""
+    if not isinstance(doc, Mapping):
+        raise ProtocolError("an encoded value must be an object")
+    return Decoder(registry, doc.get("exprs")).decode(doc.get("data"), "data")
 
 
 def parse(payload: bytes | str) -> dict[str, Any]:

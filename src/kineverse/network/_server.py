@@ -1,5 +1,5 @@
 """The model server: holds the model, applies change batches atomically, journals them
-before acknowledging, publishes the data changes and answers snapshot queries."""
+before acknowledging, publishes the data and operation changes and answers queries."""
 
 from __future__ import annotations
 
@@ -7,12 +7,23 @@ import json
 import os
 import threading
 import warnings
+from collections.abc import Callable
 from pathlib import Path as FilePath
 from typing import Any
 
+from .. import math as km
 from ..errors import KineverseError
 from ..model import DEFAULT_REGISTRY, Model, Path, Registry
-from ._protocol import PROTOCOL_VERSION, Keys, ProtocolError, decode_changes, parse
+from ._protocol import (
+    PROTOCOL_VERSION,
+    Keys,
+    ProtocolError,
+    decode_changes,
+    encode_value,
+    field,
+    parse,
+    strings,
+)
 
 __all__ = ["ModelServer"]
 
@@ -29,6 +40,10 @@ def _error(exc: BaseException) -> str:
             },
         }
     )
+
+
+def _payload(query: Any) -> bytes:
+    return query.payload.to_bytes() if query.payload is not None else b""
 
 
 class ModelServer:
@@ -54,16 +69,24 @@ class ModelServer:
         self._lock = threading.Lock()
         self._journal = FilePath(journal) if journal is not None else None
         self._changed: set[Path] = set()
-        self._snapshots: dict[tuple[int, Path], str] = {}
+        self._answers: dict[tuple[int, str, str], str] = {}
         self.model.on_path("", lambda paths: self._changed.update(paths))
         if self._journal is not None and self._journal.exists():
             self._replay()
         self.model.dispatch_events()
         self._changed.clear()
-        self._queryables = [
-            session.declare_queryable(self.keys.change, self._on_change),
-            session.declare_queryable(self.keys.snapshot, self._on_snapshot),
+        reads: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
+            self.keys.snapshot: self._snapshot,
+            self.keys.paths: self._paths,
+            self.keys.constraints: self._constraints,
+            self.keys.history: self._history,
+        }
+        self._queryables = [session.declare_queryable(self.keys.change, self._on_change)]
+        self._queryables += [
+            session.declare_queryable(key, self._reader(key, answer))
+            for key, answer in reads.items()
         ]
+        self._ops = session.declare_publisher(self.keys.ops)
         self._token = session.liveliness().declare_token(self.keys.alive)
 
     def _replay(self) -> None:
@@ -87,28 +110,32 @@ class ModelServer:
                 raise KineverseError(f"journal {self._journal} line {number}: {exc}") from exc
             self.model.change(decode_changes(doc, self.registry))
 
-    # -- handlers -----------------------------------------------------------------------------
+    # -- changes ------------------------------------------------------------------------------
     def _on_change(self, query: Any) -> None:
         try:
-            payload = query.payload.to_bytes() if query.payload is not None else b""
             with self._lock:
-                doc = parse(payload)
+                doc = parse(_payload(query))
                 self.model.change(decode_changes(doc, self.registry))
+                line = json.dumps(doc, separators=(",", ":"))
                 if self._journal is not None:
                     with self._journal.open("a") as f:
-                        f.write(json.dumps(doc, separators=(",", ":")) + "\n")
+                        f.write(line + "\n")
                         f.flush()
                         os.fsync(f.fileno())
                 self.model.dispatch_events()
                 changed, self._changed = self._changed, set()
                 version = self.model.version
                 self._publish(changed, version)
-            query.reply(
-                query.key_expr, json.dumps({"v": PROTOCOL_VERSION, "ok": True, "version": version})
-            )
-        except (KineverseError, ProtocolError) as exc:
-            query.reply(query.key_expr, _error(exc))
-        except Exception as exc:  # never let a bad request take the server down
+                # the accepted batch as it was sent, stamped with the version it made
+                self._ops.put(f'{{"version":{version},{line[1:]}')
+            reply = {
+                "v": PROTOCOL_VERSION,
+                "ok": True,
+                "version": version,
+                "changed": sorted(map(str, changed)),
+            }
+            query.reply(query.key_expr, json.dumps(reply))
+        except Exception as exc:  # typed errors, and never let a request take the server down
             query.reply(query.key_expr, _error(exc))
 
     def _publish(self, changed: set[Path], version: int) -> None:
@@ -124,37 +151,66 @@ class ModelServer:
                 doc["snapshot"] = self.model.snapshot(path)
             self.session.put(self.keys.model(path), json.dumps(doc))
 
-    def _on_snapshot(self, query: Any) -> None:
-        try:
-            payload = query.payload.to_bytes() if query.payload is not None else b"{}"
-            doc: dict[str, Any] = parse(payload) if payload else {"v": PROTOCOL_VERSION}
-            root = Path(str(doc.get("root", "")))
-            with self._lock:
-                key = (self.model.version, root)
-                text = self._snapshots.get(key)
-                if text is None:  # encoded once per model version and root
-                    snap = self.model.snapshot(root) if self.model.has(root) or not root else None
-                    text = json.dumps(
-                        {
-                            "v": PROTOCOL_VERSION,
-                            "ok": True,
-                            "version": self.model.version,
-                            "root": str(root),
-                            "snapshot": snap,
-                        }
-                    )
-                    self._snapshots = {
-                        k: v for k, v in self._snapshots.items() if k[0] == self.model.version
-                    }
-                    self._snapshots[key] = text
-            query.reply(query.key_expr, text)
-        except Exception as exc:
-            query.reply(query.key_expr, _error(exc))
+    # -- read queries -------------------------------------------------------------------------
+    def _reader(self, key: str, answer: Callable[[dict[str, Any]], dict[str, Any]]) -> Any:
+        """A query handler: the answer of ``answer(request)``, encoded once per model
+        version and request (late joiners asking for the same snapshot share it)."""
+
+        def handle(query: Any) -> None:
+            try:
+                payload = _payload(query)
+                doc = parse(payload) if payload else {"v": PROTOCOL_VERSION}
+                request = json.dumps(doc, sort_keys=True)
+                with self._lock:
+                    version = self.model.version
+                    text = self._answers.get((version, key, request))
+                    if text is None:
+                        reply = {"v": PROTOCOL_VERSION, "ok": True, "version": version}
+                        reply.update(answer(doc))
+                        text = json.dumps(reply)
+                        if any(k[0] != version for k in self._answers):
+                            self._answers.clear()
+                        if len(self._answers) < 64:
+                            self._answers[(version, key, request)] = text
+                query.reply(query.key_expr, text)
+            except Exception as exc:
+                query.reply(query.key_expr, _error(exc))
+
+        return handle
+
+    def _root(self, doc: dict[str, Any]) -> Path:
+        return Path(field(doc, "root", str, ""))
+
+    def _snapshot(self, doc: dict[str, Any]) -> dict[str, Any]:
+        root = self._root(doc)
+        snap = self.model.snapshot(root) if self.model.has(root) or not root else None
+        return {"root": str(root), "snapshot": snap}
+
+    def _paths(self, doc: dict[str, Any]) -> dict[str, Any]:
+        root = self._root(doc)
+        depth = field(doc, "depth", int, None)
+        if depth is not None and depth < 0:
+            raise ProtocolError("'depth' must be a non-negative integer")
+        found = self.model.paths(root, depth) if self.model.has(root) else []
+        return {"root": str(root), "paths": [str(p) for p in found]}
+
+    def _constraints(self, doc: dict[str, Any]) -> dict[str, Any]:
+        names = strings(doc, "symbols")
+        if names is None:
+            found = self.model.constraints
+        else:
+            found = self.model.constraints_affecting(km.symbol_from_name(n) for n in names)
+        return {"constraints": encode_value({str(p): c for p, c in found.items()}, self.registry)}
+
+    def _history(self, doc: dict[str, Any]) -> dict[str, Any]:
+        paths = strings(doc, "paths")
+        return {"model": self.model.save(paths=paths)}
 
     def close(self) -> None:
         """Stop serving (idempotent); the session stays open."""
         if self._queryables:
             for q in self._queryables:
                 q.undeclare()
+            self._ops.undeclare()
             self._token.undeclare()
             self._queryables = []

@@ -1,0 +1,337 @@
+"""The frame publisher (the robot_state_publisher of Kineverse) and a frame listener.
+
+The publisher mirrors a model through an :class:`OperationsClient`, takes configuration
+values from joint-state messages and publishes the poses of all frames at a fixed rate;
+the frames that depend on no symbol are published once per model change on a separate
+key and answered to late joiners by a queryable.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..errors import KineverseError, SymbolError
+from ..model import DEFAULT_REGISTRY, Model, Path, PathLike, Registry
+from ._client import OperationsClient
+from ._protocol import PROTOCOL_VERSION, Keys, field, parse, strings
+
+__all__ = [
+    "FrameListener",
+    "FramePublisher",
+    "joint_state_message",
+    "matrices_from_poses",
+    "poses_from_matrices",
+]
+
+
+def poses_from_matrices(T: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) homogeneous transforms → (N, 7) rows ``x y z qx qy qz qw`` (qw ≥ 0)."""
+    T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
+    R = T[:, :3, :3]
+    q = np.empty((len(T), 4))
+    d = np.stack([R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2], R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], 1)
+    branch = np.argmax(d, axis=1)  # Shepperd: the largest diagonal term keeps √ away from 0
+    for k in range(4):
+        i = branch == k
+        if not i.any():
+            continue
+        r = R[i]
+        if k == 0:
+            s = 2 * np.sqrt(1 + d[i, 0])
+            q[i] = (
+                np.stack(
+                    [
+                        r[:, 2, 1] - r[:, 1, 2],
+                        r[:, 0, 2] - r[:, 2, 0],
+                        r[:, 1, 0] - r[:, 0, 1],
+                        s * s / 4,
+                    ],
+                    1,
+                )
+                / s[:, None]
+            )
+            continue
+        a, b, c = k - 1, k % 3, (k + 1) % 3
+        s = 2 * np.sqrt(np.maximum(1 + r[:, a, a] - r[:, b, b] - r[:, c, c], 1e-300))
+        part = np.empty((len(r), 4))
+        part[:, a] = s * s / 4
+        part[:, b] = r[:, a, b] + r[:, b, a]
+        part[:, c] = r[:, a, c] + r[:, c, a]
+        part[:, 3] = r[:, c, b] - r[:, b, c]
+        q[i] = part / s[:, None]
+    q *= np.where(q[:, 3:] < 0, -1.0, 1.0)
+    return np.concatenate([T[:, :3, 3], q], axis=1)
+
+
+def matrices_from_poses(P: np.ndarray) -> np.ndarray:
+    """(N, 7) rows ``x y z qx qy qz qw`` → (N, 4, 4) homogeneous transforms."""
+    P = np.asarray(P, dtype=float).reshape(-1, 7)
+    x, y, z, w = (P[:, 3 + i] for i in range(4))
+    T = np.zeros((len(P), 4, 4))
+    T[:, 0, :3] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], 1)
+    T[:, 1, :3] = np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], 1)
+    T[:, 2, :3] = np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], 1)
+    T[:, :3, 3] = P[:, :3]
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def joint_state_message(values: Mapping[Any, float]) -> str:
+    """A joint-state message ``{"v": 1, "name": [...], "position": [...]}`` from
+    {joint path, DoF symbol or joint name: position}."""
+    names = [k.name if isinstance(k, km.Symbol) else str(k) for k in values]
+    return json.dumps(
+        {"v": PROTOCOL_VERSION, "name": names, "position": [float(v) for v in values.values()]}
+    )
+
+
+class FramePublisher:
+    """Publishes T_world_frame of every frame at or below ``root`` of the served model.
+
+    Configuration values arrive as joint-state messages on ``kineverse/<world>/joint_states``
+    (names: a joint's path, a symbol name such as ``pr2/joints/x__position``, or a joint's
+    own name when it is unambiguous; values not given stay 0). Poses go to
+    ``…/frames`` at ``rate`` Hz and, for the frames that depend on no symbol, once per
+    model change to ``…/frames_static`` (also answered as a query for late joiners).
+    Model changes are followed live: the pose function is rebuilt when a frame changes.
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        world: str = "default",
+        *,
+        root: PathLike = "",
+        rate: float = 30.0,
+        backend: str = "casadi",
+        registry: Registry = DEFAULT_REGISTRY,
+        timeout: float = 5.0,
+    ) -> None:
+        if not rate > 0:
+            raise KineverseError(f"rate must be positive, got {rate}")
+        self.session = session
+        self.keys = Keys(world)
+        self.root = Path(root)
+        self.rate = float(rate)
+        self.backend = backend
+        #: Current configuration values by symbol.
+        self.values: dict[km.Symbol, float] = {}
+        #: Number of frames messages published.
+        self.published = 0
+        self._lock = threading.Lock()
+        self._dirty = True
+        self._static_text = json.dumps({"v": PROTOCOL_VERSION, "ok": True, "frames": {}})
+        self._dynamic: tuple[list[str], Any, tuple[km.Symbol, ...]] = ([], None, ())
+        self._by_short: dict[str, km.Symbol | None] = {}
+        self._warned: set[str] = set()
+        self.mirror = OperationsClient(session, world, registry=registry, timeout=timeout)
+        self.mirror.model.on_path(self.root, self._mark)
+        self._frames = session.declare_publisher(self.keys.frames)
+        self._static = session.declare_publisher(self.keys.frames_static)
+        self._static_queryable = session.declare_queryable(
+            self.keys.frames_static, self._answer_static
+        )
+        self._joint_states = session.declare_subscriber(self.keys.joint_states, self._on_state)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True, name="frame-publisher")
+        self._thread.start()
+
+    def _mark(self, _paths: Any = None) -> None:
+        self._dirty = True
+
+    # -- the pose function ---------------------------------------------------------------------
+    def _rebuild(self) -> None:
+        from ..kinematics import frames
+
+        model: Model = self.mirror.model
+        found = frames(model, self.root) if model.has(self.root) or not self.root else {}
+        static: dict[str, Any] = {}
+        dynamic_names: list[str] = []
+        dynamic: list[Any] = []
+        for path, frame in found.items():
+            if km.is_symbolic(frame.pose) and frame.symbols:
+                dynamic_names.append(str(path))
+                dynamic.append(frame.pose)
+            else:
+                static[str(path)] = np.asarray(frame.pose, dtype=float)
+        symbols: tuple[km.Symbol, ...] = ()
+        function = None
+        if dynamic:
+            used: set[km.Symbol] = set()
+            for pose in dynamic:
+                used |= km.free_symbols(pose)
+            symbols = tuple(sorted(used, key=lambda s: s.name))
+            function = km.compile(dynamic, symbols, backend=self.backend)  # type: ignore[arg-type]
+        short: dict[str, km.Symbol | None] = {}
+        for s in symbols:
+            name = s.dof.rsplit("/", 1)[-1]
+            short[name] = None if name in short else s  # None: ambiguous
+        names = list(static)
+        rows = (
+            poses_from_matrices(np.stack([static[n] for n in names])) if names else np.zeros((0, 7))
+        )
+        text = json.dumps(
+            {
+                "v": PROTOCOL_VERSION,
+                "ok": True,
+                "version": self.mirror.version,
+                "frames": {n: list(map(float, r)) for n, r in zip(names, rows, strict=True)},
+            }
+        )
+        with self._lock:
+            self._dynamic = (dynamic_names, function, symbols)
+            self._by_short = short
+            self._static_text = text
+        self._static.put(text)
+
+    def _answer_static(self, query: Any) -> None:
+        query.reply(query.key_expr, self._static_text)
+
+    # -- configuration -------------------------------------------------------------------------
+    def _symbol(self, name: str) -> km.Symbol | None:
+        if "__" in name:
+            try:
+                return km.symbol_from_name(name)
+            except SymbolError:
+                return None
+        found = self._by_short.get(name)
+        if found is not None:
+            return found
+        try:
+            return km.Position(name)
+        except SymbolError:
+            return None
+
+    def _on_state(self, sample: Any) -> None:
+        try:
+            doc = parse(sample.payload.to_bytes())
+            names = strings(doc, "name") or []
+            positions = field(doc, "position", list, [])
+            if len(positions) != len(names) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in positions
+            ):
+                raise KineverseError("'position' must be numbers, one per name")
+        except Exception as exc:
+            self._warn_once("malformed", f"ignoring a malformed joint state: {exc}")
+            return
+        with self._lock:
+            for name, value in zip(names, positions, strict=True):
+                symbol = self._symbol(name)
+                if symbol is None:
+                    self._warn_once(name, f"joint state names {name!r}, which no frame uses")
+                    continue
+                self.values[symbol] = float(value)
+
+    def _warn_once(self, key: str, message: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+
+    def set_values(self, values: Mapping[km.Symbol, float]) -> None:
+        """Set configuration values directly (as a joint-state message would)."""
+        with self._lock:
+            self.values.update({s: float(v) for s, v in values.items()})
+
+    # -- publishing ----------------------------------------------------------------------------
+    def publish(self) -> None:
+        """Publish the dynamic frames now (the loop does this at ``rate``)."""
+        if self._dirty:
+            self._dirty = False
+            self._rebuild()
+        with self._lock:
+            names, function, symbols = self._dynamic
+            q = np.array([self.values.get(s, 0.0) for s in symbols])
+        rows = poses_from_matrices(function(q)) if function is not None else np.zeros((0, 7))
+        self._frames.put(
+            json.dumps(
+                {
+                    "v": PROTOCOL_VERSION,
+                    "version": self.mirror.version,
+                    "stamp": time.time(),
+                    "frames": {n: list(map(float, r)) for n, r in zip(names, rows, strict=True)},
+                }
+            )
+        )
+        self.published += 1
+
+    def _loop(self) -> None:
+        period = 1.0 / self.rate
+        next_time = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                self.publish()
+            except Exception as exc:  # keep publishing; say what went wrong once
+                self._warn_once(f"publish {type(exc).__name__}", f"frame publisher: {exc}")
+            next_time += period
+            self._stop.wait(max(0.0, next_time - time.monotonic()))
+
+    def close(self) -> None:
+        """Stop publishing (idempotent); the session stays open."""
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        for thing in (self._frames, self._static, self._static_queryable, self._joint_states):
+            thing.undeclare()
+        self.mirror.close()
+
+
+class FrameListener:
+    """The latest frame poses published under ``kineverse/<world>``: ``poses[path]`` is a
+    4×4 T_world_frame; static frames are queried on start and followed afterwards."""
+
+    def __init__(self, session: Any, world: str = "default", *, timeout: float = 5.0) -> None:
+        self.keys = Keys(world)
+        self.poses: dict[str, np.ndarray] = {}
+        #: Model version and stamp of the latest dynamic frames message.
+        self.version = -1
+        self.stamp = 0.0
+        self.received = 0
+        self._lock = threading.Lock()
+        self._subscribers = [
+            session.declare_subscriber(self.keys.frames, self._on_frames),
+            session.declare_subscriber(self.keys.frames_static, self._on_frames),
+        ]
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            replies = [r for r in session.get(self.keys.frames_static, timeout=0.5) if r.ok]
+            if replies:
+                self._read(parse(replies[0].ok.payload.to_bytes()), dynamic=False)
+                break
+            time.sleep(0.05)
+
+    def _on_frames(self, sample: Any) -> None:
+        try:
+            doc = parse(sample.payload.to_bytes())
+        except Exception:
+            return
+        self._read(doc, dynamic=str(sample.key_expr) == self.keys.frames)
+
+    def _read(self, doc: Mapping[str, Any], *, dynamic: bool) -> None:
+        frames = doc.get("frames")
+        if not isinstance(frames, dict) or not frames:
+            return
+        names = list(frames)
+        try:
+            T = matrices_from_poses(np.array([frames[n] for n in names], dtype=float))
+        except (ValueError, TypeError):
+            return
+        with self._lock:
+            self.poses.update(zip(names, T, strict=True))
+            if dynamic:
+                self.version = int(doc.get("version", -1))
+                self.stamp = float(doc.get("stamp", 0.0))
+                self.received += 1
+
+    def close(self) -> None:
+        for s in self._subscribers:
+            s.undeclare()
+        self._subscribers = []
