@@ -214,7 +214,7 @@ def test_kineverse_serve_runs_as_its_own_process_and_journals(tmp_path):
         [
             sys.executable,
             "-m",
-            "kineverse.cli._main",
+            "kineverse",
             "serve",
             "--world",
             "proc",

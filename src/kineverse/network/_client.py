@@ -123,7 +123,8 @@ class _Peer:
             time.sleep(0.05)
 
     def _wait_reflected(self, reply: dict[str, Any]) -> None:
-        self.wait_for(int(reply["version"]))
+        if not self.wait_for(int(reply["version"])):
+            self.resync()  # an update did not come: take the server's word for it
 
     def _notice(self, version: int, *, exact: bool = False) -> None:
         self.version = version if exact else max(self.version, version)
@@ -290,7 +291,9 @@ class ModelClient(_Peer):
     def _wait_reflected(self, reply: dict[str, Any]) -> None:
         version, changed = int(reply["version"]), reply.get("changed", [])
         with self._applied:
-            self._applied.wait_for(lambda: self._reflects(version, changed), self.timeout)
+            if self._applied.wait_for(lambda: self._reflects(version, changed), self.timeout):
+                return
+        self.resync()  # an update did not come: take the server's word for it
 
     # -- use -----------------------------------------------------------------------------------
     def get(self, path: PathLike) -> Any:

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+import zenoh
 
 from .. import math as km
 from ..errors import KineverseError, SymbolError
@@ -135,7 +136,9 @@ class FramePublisher:
         self.mirror = OperationsClient(session, world, registry=registry, timeout=timeout)
         self.mirror.model.on_path(self.root, self._mark)
         self._frames = session.declare_publisher(self.keys.frames)
-        self._static = session.declare_publisher(self.keys.frames_static)
+        self._static = session.declare_publisher(
+            self.keys.frames_static, congestion_control=zenoh.CongestionControl.BLOCK
+        )
         self._static_queryable = session.declare_queryable(
             self.keys.frames_static, self._answer_static
         )

@@ -11,6 +11,8 @@ from collections.abc import Callable
 from pathlib import Path as FilePath
 from typing import Any
 
+import zenoh
+
 from .. import math as km
 from ..errors import KineverseError
 from ..model import DEFAULT_REGISTRY, Model, Path, Registry
@@ -26,6 +28,8 @@ from ._protocol import (
 )
 
 __all__ = ["ModelServer"]
+
+_BLOCK = zenoh.CongestionControl.BLOCK
 
 
 def _error(exc: BaseException) -> str:
@@ -86,7 +90,7 @@ class ModelServer:
             session.declare_queryable(key, self._reader(key, answer))
             for key, answer in reads.items()
         ]
-        self._ops = session.declare_publisher(self.keys.ops)
+        self._ops = session.declare_publisher(self.keys.ops, congestion_control=_BLOCK)
         self._token = session.liveliness().declare_token(self.keys.alive)
 
     def _replay(self) -> None:
@@ -149,7 +153,8 @@ class ModelServer:
             }
             if found:
                 doc["snapshot"] = self.model.snapshot(path)
-            self.session.put(self.keys.model(path), json.dumps(doc))
+            # BLOCK: a burst of updates waits for the link instead of being dropped
+            self.session.put(self.keys.model(path), json.dumps(doc), congestion_control=_BLOCK)
 
     # -- read queries -------------------------------------------------------------------------
     def _reader(self, key: str, answer: Callable[[dict[str, Any]], dict[str, Any]]) -> Any:

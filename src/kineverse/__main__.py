@@ -1,0 +1,7 @@
+"""``python -m kineverse``: the ``kineverse`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
