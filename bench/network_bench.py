@@ -1,8 +1,10 @@
-"""Network benchmark over real Zenoh sessions on loopback (one process, two sessions).
+"""Network benchmark over real Zenoh sessions on loopback (server and mirrors in one
+process, two sessions; the late joiners in a process of their own).
 
-apply → client callback latency, the late-joiner snapshot of the PR2 plus the IAI kitchen,
-operations per second submitted by one client, and the raw Zenoh query round trip in the
-same run for reference.
+apply → client callback latency (the server's model accepting a batch → the callback of
+a mirror in another session; submit → callback too), the late-joiner snapshot of the PR2
+plus the IAI kitchen, operations per second submitted by one client, and the raw Zenoh
+query round trip in the same run for reference.
 
 Run: ``python bench/network_bench.py [--json]``
 """
@@ -14,6 +16,7 @@ import json
 import pathlib
 import socket
 import statistics
+import subprocess
 import sys
 import threading
 import time
@@ -45,6 +48,20 @@ def robot_ops(name: str, prefix: str) -> list:
     return [Append(tag, op) for tag, op in scratch.operations]
 
 
+LATE_JOINER = """
+import json, sys, time
+from kineverse.network import ModelClient, open_session
+session = open_session(connect=[sys.argv[1]])
+times = []
+for _ in range(int(sys.argv[3])):
+    start = time.perf_counter()
+    client = ModelClient(session, sys.argv[2], timeout=20.0)
+    times.append((time.perf_counter() - start) * 1e3)
+    client.close()
+print(json.dumps(times))
+"""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print only the JSON object")
@@ -58,26 +75,42 @@ def main() -> None:
 
     # raw Zenoh query round trip, same sessions
     q = ss.declare_queryable("bench/echo", lambda query: query.reply(query.key_expr, "x"))
+    deadline = time.monotonic() + 10.0  # until the queryable is known to the client
+    while (
+        not [r for r in cs.get("bench/echo", timeout=2.0) if r.ok] and time.monotonic() < deadline
+    ):
+        time.sleep(0.01)
     for _ in range(20):
         list(cs.get("bench/echo", timeout=2.0))
     rtts = []
     for _ in range(args.samples):
         start = time.perf_counter()
-        list(cs.get("bench/echo", timeout=2.0))
-        rtts.append((time.perf_counter() - start) * 1e6)
+        replies = [r for r in cs.get("bench/echo", timeout=2.0) if r.ok]
+        if replies:
+            rtts.append((time.perf_counter() - start) * 1e6)
 
-    # apply → callback: submit through a second client, time until the mirror's callback
+    # apply → callback: the server's model accepts a batch (journalled, events
+    # dispatched) → the mirror's callback in the other session; and submit → callback,
+    # which adds the request's way to the server
     client.submit([Append("counter", Set("counter", 0))])
     arrived = threading.Event()
-    client.on_path("counter", lambda _p: arrived.set())
+    stamps: dict[str, float] = {}
+
+    def on_client(_p: object) -> None:
+        stamps["callback"] = time.perf_counter()
+        arrived.set()
+
+    client.on_path("counter", on_client)
+    server.model.on_path("counter", lambda _p: stamps.__setitem__("apply", time.perf_counter()))
     writer = ModelClient(cs, "bench")
-    latencies = []
+    latencies, round_trips = [], []
     for i in range(args.samples):
         arrived.clear()
         start = time.perf_counter()
-        writer.submit([Append(f"c{i}", Set("counter", i + 1))])
+        writer.submit([Append(f"c{i}", Set("counter", i + 1))], wait=False)
         arrived.wait(2.0)
-        latencies.append((time.perf_counter() - start) * 1e6)
+        latencies.append((stamps["callback"] - stamps["apply"]) * 1e6)
+        round_trips.append((stamps["callback"] - start) * 1e6)
 
     # operations per second from one client, one operation per batch
     n = args.samples
@@ -88,18 +121,26 @@ def main() -> None:
 
     # late-joiner snapshot of the PR2 plus the kitchen
     writer.submit(robot_ops("kitchen", "kitchen"))
-    writer.submit(robot_ops("pr2", "pr2"))
-    times = []
-    for _ in range(5):
-        start = time.perf_counter()
-        late = ModelClient(cs, "bench")
-        times.append((time.perf_counter() - start) * 1e3)
-        late.close()
+    version = writer.submit(robot_ops("pr2", "pr2"))
+    client.wait_for(version, timeout=30.0)  # the other mirror is done with its updates
+    # a late joiner is a new process: it joins (and leaves) 7 times, the median counts
+    out = subprocess.run(
+        [sys.executable, "-c", LATE_JOINER, ep, "bench", "7"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    ).stdout
+    times = json.loads(out.strip().splitlines()[-1])
     q.undeclare()
     report = {
         "apply_to_callback_us": {
             "p50": statistics.median(latencies),
             "p99": sorted(latencies)[int(0.99 * (len(latencies) - 1))],
+        },
+        "submit_to_callback_us": {
+            "p50": statistics.median(round_trips),
+            "p99": sorted(round_trips)[int(0.99 * (len(round_trips) - 1))],
         },
         "snapshot_ms": statistics.median(times),
         "ops_per_s": ops_per_s,

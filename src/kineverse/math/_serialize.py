@@ -209,11 +209,10 @@ def from_json(doc: Mapping[str, Any]) -> Any:
         if len(data) != shape[0] * shape[1]:
             raise SerializationError(f"{where}: {len(data)} elements for shape {shape}")
         elems = [sx_nodes[_index(d, len(sx_nodes), where)] for d in data]
-        rows = [
-            ca.horzcat(*elems[r * shape[1] : (r + 1) * shape[1]]) if shape[1] else ca.SX(1, 0)
-            for r in range(shape[0])
-        ]
-        matrices.append(ca.vertcat(*rows) if shape[0] else ca.SX(0, shape[1]))
+        if not elems:
+            matrices.append(ca.SX(shape[0], shape[1]))
+        else:  # row-major elements: one concatenation, reshaped column-major, transposed
+            matrices.append(ca.reshape(ca.vertcat(*elems), shape[1], shape[0]).T)
 
     key_of = {p.element_hash(): k for k, p in enumerate(placeholders)}
     built: dict[int, CustomNode] = {}
@@ -221,6 +220,8 @@ def from_json(doc: Mapping[str, Any]) -> Any:
 
     def expr(j: int) -> Expr:
         sx = matrices[j]
+        if not key_of:
+            return _make(sx, None)
         found = [key_of[s.element_hash()] for s in ca.symvar(sx) if s.element_hash() in key_of]
         nodes = {placeholders[k].element_hash(): custom(k) for k in found}
         return _make(sx, nodes or None)

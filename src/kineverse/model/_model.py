@@ -8,7 +8,7 @@ from typing import Any
 
 from .. import math as km
 from ..errors import SerializationError
-from ._codec import Decoder, Encoder
+from ._codec import Decoder, Encoder, gc_paused
 from ._constraint import Constraint, ConstraintIndex, find_constraints
 from ._events import Events, Handle, OperationEvent
 from ._history import (
@@ -238,6 +238,11 @@ class Model:
             HistoryError: if the operation sequence itself is invalid.
         """
         _check_header(doc, MODEL_FORMAT)
+        with gc_paused():
+            return cls._load(doc, registry)
+
+    @classmethod
+    def _load(cls, doc: Mapping[str, Any], registry: Registry) -> Model:
         dec = Decoder(registry, doc.get("exprs"))
         raw = doc.get("operations")
         if not isinstance(raw, list):
@@ -280,7 +285,8 @@ class Model:
     def read_snapshot(doc: Mapping[str, Any], *, registry: Registry = DEFAULT_REGISTRY) -> Any:
         """The data of a :meth:`snapshot` document."""
         _check_header(doc, SNAPSHOT_FORMAT)
-        return Decoder(registry, doc.get("exprs")).decode(doc.get("data"), "data")
+        with gc_paused():
+            return Decoder(registry, doc.get("exprs")).decode(doc.get("data"), "data")
 
     def replay(self) -> Model:
         """A fresh model built by replaying the current sequence from the empty model."""

@@ -168,7 +168,7 @@ def iter_paths(root: Any, prefix: Path, depth: int | None = None) -> Iterator[Pa
         if depth is not None and level >= depth:
             return
         for part, child in children(value):
-            below = path / part
+            below = tuple.__new__(Path, (*path, part))
             yield below
             yield from walk(below, child, level + 1)
 
@@ -183,5 +183,11 @@ def find_instances(value: Any, path: Path, cls: type[T]) -> Iterator[tuple[Path,
     if isinstance(value, cls):
         yield path, value
         return
+    if isinstance(value, _LEAVES):
+        return
     for part, child in children(value):
-        yield from find_instances(child, path / part, cls)
+        # parts from children() are valid: build the path without validating it again
+        yield from find_instances(child, tuple.__new__(Path, (*path, part)), cls)
+
+
+_LEAVES = (str, int, float, bool, type(None))
