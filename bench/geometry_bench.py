@@ -2,8 +2,9 @@
 
 build (model → coal scene), update (all moving poses evaluated and pushed into coal), one
 pair query (gripper finger ↔ drawer handle), and all pairs closer than 0.3 m after every
-moving body moved (pairs of bodies that did not move reuse their last exact result; the
-``_unchanged`` figure is a repeated query with nothing moved). Medians.
+moving body moved (every joint of robot and kitchen at a new random value), after only the
+robot moved (``_robot_moved``: furniture pairs keep their relative pose and reuse their last
+exact result) and with nothing moved (``_unchanged``). Medians.
 
 Run: ``python bench/geometry_bench.py [--json]``
 """
@@ -18,6 +19,7 @@ import sys
 import time
 import warnings
 
+import coal
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
@@ -65,12 +67,44 @@ def main() -> None:
     robot_env = statistics.median(pairs_after_moving(s, ("pr2", "kitchen")) for s in states) * 1e3
     robot_self = statistics.median(pairs_after_moving(s, ("pr2", "pr2")) for s in states) * 1e3
     unchanged = median_time(lambda: scene.pairs_within(0.3), args.repeat) * 1e3
+    # the usual control-loop case: the robot moves, the furniture's joints stay put
+    robot = np.array([s.dof.startswith("pr2") for s in scene.symbols])
+
+    def robot_moved(state: np.ndarray) -> float:
+        moved = np.where(robot, state, states[0])
+        return pairs_after_moving(moved)
+
+    robot_only = statistics.median(robot_moved(s) for s in states[1:]) * 1e3
+
+    # the peer: coal's own calls alone for the same AABB candidates after everything
+    # moved (no Python around them but the loop): the floor for any Python use of coal
+    def coal_loop(state: np.ndarray) -> float:
+        scene.update(state)
+        pairs = [
+            (oa, ob)
+            for a, b in scene.candidates(0.3)
+            for oa in scene.objects(a)
+            for ob in scene.objects(b)
+        ]
+        request, result = coal.DistanceRequest(), coal.DistanceResult()
+        request.enable_signed_distance = True
+
+        def run() -> None:
+            for oa, ob in pairs:
+                result.clear()
+                coal.distance(oa, ob, request, result)
+
+        return median_time(run, 1)
+
+    coal_only = statistics.median(coal_loop(s) for s in states) * 1e3
     report = {
         "bodies": len(scene.bodies),
         "build_s": build,
         "update_us": update,
         "pair_query_us": pair,
         "pairs_within_0_3m_ms": pairs,
+        "pairs_within_0_3m_robot_moved_ms": robot_only,
+        "coal_distance_calls_only_ms": coal_only,
         "pairs_within_0_3m_unchanged_ms": unchanged,
         "pairs_within_0_3m_robot_kitchen_ms": robot_env,
         "pairs_within_0_3m_robot_self_ms": robot_self,

@@ -88,6 +88,16 @@ def test_mesh_witness_points_lie_on_the_mesh_surface(mode):
         assert np.linalg.norm(cp.point_a - [px, py, 0]) == pytest.approx(0.01, abs=1e-6)
 
 
+def test_mesh_mesh_normals_are_unit_vectors_from_b_to_a():
+    # coal leaves the normal of BVH pairs unset: it must come from the witness points
+    _, scene = two_bodies(Mesh(str(HANDLE)), Mesh(str(HANDLE)), modes={"world/a": "bvh"})
+    for px, py in [(0.2, 0.0), (-0.15, 0.3), (0.1, 0.9)]:
+        scene.update({x: px, y: py})
+        cp = scene.closest_points("world/a", "world/b")
+        assert cp.distance > 0.01
+        np.testing.assert_allclose(cp.normal, (cp.point_a - cp.point_b) / cp.distance, atol=1e-6)
+
+
 def test_a_finger_hooked_behind_a_handle_bar_has_a_true_gap():
     finger = (-0.03, 0.0)  # between the bar (x ≈ 0) and the drawer front (x ≈ -0.05)
     _, bvh = two_bodies(Sphere(0.003), Mesh(str(HANDLE)), modes={"world/b": "bvh"})
@@ -239,6 +249,35 @@ def test_pr2_kitchen_pairs_within_0_3_m_equal_a_brute_force_loop(pr2_in_kitchen)
         frozenset((c.body_a, c.body_b)) for c in scene.pairs_within(0.3, between=("pr2", "kitchen"))
     }
     assert between == brute
+
+
+def test_reused_pair_results_equal_fresh_exact_queries(pr2_in_kitchen):
+    """Pairs that did not move, or moved together, reuse their last exact result; after
+    every kind of motion the results equal fresh exact queries."""
+    scene = CollisionScene(pr2_in_kitchen)
+    rng = np.random.default_rng(5)
+    symbols = scene.symbols
+    robot = np.array([s.dof.startswith("pr2") for s in symbols])
+    first = rng.uniform(-0.3, 0.3, len(symbols))
+    second = rng.uniform(-0.3, 0.3, len(symbols))
+    for state in (first, np.where(robot, second, first), np.where(robot, second, first), second):
+        scene.update(state)
+        found = scene.pairs_within(0.3)
+        assert len(found) > 100
+        for c in found:
+            fresh = scene.closest_points(c.body_a, c.body_b)
+            assert abs(fresh.distance - c.distance) < 1e-9
+            np.testing.assert_allclose(c.point_a, fresh.point_a, atol=1e-9)
+            np.testing.assert_allclose(c.point_b, fresh.point_b, atol=1e-9)
+            np.testing.assert_allclose(c.normal, fresh.normal, atol=1e-9)
+            np.testing.assert_allclose(c.local_a, fresh.local_a, atol=1e-9)
+    # a body whose symbols did not change keeps its pose object: its pairs are reused
+    drawer = "kitchen/links/sink_area_left_upper_drawer_main"
+    before = scene.pose(drawer)
+    scene.update(np.where(robot, first, second))
+    assert scene.pose(drawer) is before
+    scene.update(first)
+    assert scene.pose(drawer) is not before
 
 
 def test_a_model_change_keeps_the_scene_configuration():

@@ -22,8 +22,9 @@ __all__ = ["ClosestPoints", "CollisionScene", "Contact", "Subworld"]
 @dataclass(frozen=True, eq=False)
 class ClosestPoints:
     """The closest points of two bodies. ``distance`` is signed (negative: penetration
-    depth); ``normal`` is the unit vector from body b to body a; points are in the world
-    frame, ``local_a``/``local_b`` in the bodies' own frames."""
+    depth); ``normal`` is the unit vector from body b to body a (zero where it is undefined:
+    two meshes touching in a point); points are in the world frame, ``local_a``/``local_b``
+    in the bodies' own frames."""
 
     body_a: Path
     body_b: Path
@@ -74,6 +75,12 @@ class Subworld:
         self.symbols = tuple(symbols)
         self._entries = [scene._bodies[b] for b in self.bodies]
         self._objects = [obj for e in self._entries for obj, _ in e.objects]
+        counts = [len(e.objects) for e in self._entries]
+        self._first = np.concatenate([[0], np.cumsum(counts)]).astype(int).tolist()
+        self._depends = np.array(
+            [[sym in e.symbols for sym in self.symbols] for e in self._entries], dtype=bool
+        ).reshape(len(self._entries), len(self.symbols))
+        self._last: np.ndarray | None = None
         self._function = None
         if self._entries:
             placed = [e.pose @ t for e in self._entries for _, t in e.objects]
@@ -96,13 +103,22 @@ class Subworld:
             return
         if isinstance(state, Mapping):
             state = [state.get(s, 0.0) for s in self.symbols]
-        out = self._function(np.asarray(state, dtype=float))
-        for entry, t in zip(self._entries, out["T"], strict=True):
-            entry.T_world_body = t
-        for obj, r, p in zip(self._objects, out["R"], out["p"], strict=True):
-            obj.setRotation(r)
-            obj.setTranslation(p)
-            obj.computeAABB()
+        values = np.asarray(state, dtype=float)
+        out = self._function(values)
+        if self._last is None:
+            moved = range(len(self._entries))
+        else:  # only bodies depending on a changed value: the others keep their pose
+            changed = values != self._last
+            moved = np.nonzero(self._depends[:, changed].any(axis=1))[0].tolist()
+        self._last = values.copy()
+        T, R, p = out["T"], out["R"], out["p"]
+        for e in moved:
+            self._entries[e].T_world_body = T[e]
+            for o in range(self._first[e], self._first[e + 1]):
+                obj = self._objects[o]
+                obj.setRotation(R[o])
+                obj.setTranslation(p[o])
+                obj.computeAABB()
 
 
 class CollisionScene:
@@ -138,7 +154,9 @@ class CollisionScene:
         self._request = coal.DistanceRequest()
         self._request.enable_signed_distance = True
         self._all: Subworld | None = None
-        self._pairs: dict[tuple[Path, Path], tuple[np.ndarray, np.ndarray, ClosestPoints]] = {}
+        self._result = coal.DistanceResult()
+        self._pairs: dict[tuple[Path, Path], _PairRecord] = {}
+        self._layout: _Index | None = None
         self._state: dict[km.Symbol, float] = {}
         self.backend = backend
         self.sync(on_error=on_error)
@@ -174,6 +192,8 @@ class CollisionScene:
                 self._bodies.pop(path, None)
         self.errors.update(failed)
         self._all = None
+        self._layout = None
+        self._pairs = {k: v for k, v in self._pairs.items() if k[0] in current and k[1] in current}
         self.update(self._state)  # a model change keeps the configuration
         if failed:
             message = "; ".join(f"{p}: {m}" for p, m in failed.items())
@@ -277,24 +297,8 @@ class CollisionScene:
 
     # -- queries --------------------------------------------------------------------------------
     def _closest(self, a: Path, b: Path, ea: _Body, eb: _Body) -> ClosestPoints:
-        best = None
-        for oa, _ in ea.objects:
-            for ob, _ in eb.objects:
-                res = coal.DistanceResult()
-                d = coal.distance(oa, ob, self._request, res)
-                if best is None or d < best[0]:
-                    best = (
-                        d,
-                        res.getNearestPoint1().copy(),
-                        res.getNearestPoint2().copy(),
-                        np.array(res.normal, dtype=float),
-                    )
-        assert best is not None
-        d, pa, pb, n = best
-        normal = -n  # coal's normal points from the first object to the second
-        length = np.linalg.norm(normal)
-        if length > 0:
-            normal = normal / length
+        ds, pas, pbs, normals = self._exact_many([(ea, eb)])
+        d, pa, pb, normal = ds[0], pas[0], pbs[0], normals[0]
         ta, tb = ea.T_world_body, eb.T_world_body  # rigid: the inverse is Rᵀ(p − t)
         return ClosestPoints(
             a,
@@ -311,28 +315,159 @@ class CollisionScene:
         """The closest points of bodies ``a`` and ``b`` (over all their shapes)."""
         return self._closest(Path(a), Path(b), self._entry(a), self._entry(b))
 
-    def _skipped(self, a: Path, b: Path) -> bool:
-        if a == b or frozenset((a, b)) in self.exclude:
-            return True
-        pa, pb = self._bodies[a].body.parent, self._bodies[b].body.parent
-        return pa == b or pb == a
+    def _index(self) -> _Index:
+        if self._layout is None:
+            paths = list(self._bodies)
+            where = {p: i for i, p in enumerate(paths)}
+            skip = np.eye(len(paths), dtype=bool)
+            for i, p in enumerate(paths):
+                parent = self._bodies[p].body.parent
+                if parent in where:  # kinematic parent and child touch by construction
+                    skip[i, where[parent]] = skip[where[parent], i] = True
+            for pair in self.exclude:
+                members = tuple(pair)  # one member if a body was excluded with itself
+                a, b = members[0], members[-1]
+                if a in where and b in where:
+                    skip[where[a], where[b]] = skip[where[b], where[a]] = True
+            objects = [o for p in paths for o, _ in self._bodies[p].objects]
+            counts = [len(self._bodies[p].objects) for p in paths]
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+            self._layout = _Index(paths, where, skip, objects, starts)
+        return self._layout
 
     def closest_to(self, body: PathLike, within: float) -> list[ClosestPoints]:
         """Every other body closer than ``within`` to ``body``, nearest first."""
-        a = Path(body)
-        ea = self._entry(a)
-        lo, hi = self._bounds([a])
-        out = []
-        for b, eb in self._bodies.items():
-            if self._skipped(a, b):
-                continue
-            blo, bhi = self._bounds([b])
-            if np.any(blo - hi > within) or np.any(lo - bhi > within):
-                continue
-            cp = self._closest(a, b, ea, eb)
-            if cp.distance < within:
-                out.append(cp)
+        index = self._index()
+        i = index.where.get(Path(body))
+        if i is None:
+            self._entry(body)  # raises, naming the reason
+        assert i is not None
+        near = self._near(within)[i]
+        others = np.nonzero(near)[0]
+        return self._query(np.full(len(others), i), others, within)
+
+    def _near(self, distance: float) -> np.ndarray:
+        """Pairs whose world AABBs are closer than ``distance`` and not skipped."""
+        index = self._index()
+        boxes = [o.getAABB() for o in index.objects]
+        lo_obj = np.array([bx.min_ for bx in boxes])
+        hi_obj = np.array([bx.max_ for bx in boxes])
+        lo = np.minimum.reduceat(lo_obj, index.starts)  # per body, over its shapes
+        hi = np.maximum.reduceat(hi_obj, index.starts)
+        gap = np.maximum(lo[:, None, :] - hi[None, :, :], lo[None, :, :] - hi[:, None, :])
+        return np.all(gap < distance, axis=2) & ~index.skip
+
+    def _query(self, ii: np.ndarray, jj: np.ndarray, distance: float) -> list[ClosestPoints]:
+        """The closest points of the body pairs (ii[k], jj[k]) closer than ``distance``.
+
+        A pair whose bodies did not move since its last query returns that result; a pair
+        whose relative pose is unchanged (to 1e-12) carries it along with the bodies
+        (distance, witness points and normal are invariant in the bodies' frames under a
+        common rigid motion); every other pair gets an exact query. The exact queries run
+        in one tight loop, the frame changes for all pairs at once in numpy.
+        """
+        if len(ii) == 0:
+            return []
+        index = self._index()
+        entries = [self._bodies[p] for p in index.paths]
+        poses = [e.T_world_body for e in entries]
+        il, jl = ii.tolist(), jj.tolist()
+        keys = [(index.paths[i], index.paths[j]) for i, j in zip(il, jl, strict=True)]
+        records = [self._pairs.get(k) for k in keys]
+        out: list[ClosestPoints] = []
+        moved = []
+        for k, r in enumerate(records):
+            if r is not None and r.T_a is poses[il[k]] and r.T_b is poses[jl[k]]:
+                if r.distance < distance:  # neither body moved
+                    out.append(r.result(keys[k]))
+            else:
+                moved.append(k)
+        if not moved:
+            return sorted(out, key=lambda c: c.distance)
+        m = np.array(moved)
+        T = np.stack(poses)
+        Ra, Rb = T[ii[m], :3, :3], T[jj[m], :3, :3]
+        ta, tb = T[ii[m], :3, 3], T[jj[m], :3, 3]
+        rel = np.empty((len(m), 3, 4))
+        rel[:, :, :3] = np.einsum("kji,kjl->kil", Ra, Rb)  # R_aᵀ R_b
+        rel[:, :, 3] = np.einsum("kji,kj->ki", Ra, tb - ta)  # R_aᵀ (t_b − t_a)
+        same = np.zeros(len(m), dtype=bool)
+        known = [records[k] for k in moved]
+        has = np.array([r is not None for r in known])
+        if has.any():
+            old = np.stack([r.rel for r in known if r is not None])
+            same[has] = np.abs(old - rel[has]).max(axis=(1, 2)) < 1e-12
+        # results in the bodies' frames: carried over, or from one loop of exact queries
+        dist = np.empty(len(m))
+        local_a, local_b, normal_a = np.empty((3, len(m), 3))
+        for n in np.nonzero(same)[0].tolist():
+            r = known[n]
+            assert r is not None
+            dist[n], local_a[n], local_b[n], normal_a[n] = (
+                r.distance,
+                r.local_a,
+                r.local_b,
+                r.normal_a,
+            )
+        fresh = np.nonzero(~same)[0]
+        if len(fresh):
+            pairs = [(entries[il[moved[n]]], entries[jl[moved[n]]]) for n in fresh.tolist()]
+            d, pa, pb, normal = self._exact_many(pairs)
+            dist[fresh] = d
+            Raf, Rbf = Ra[fresh], Rb[fresh]
+            local_a[fresh] = np.einsum("kji,kj->ki", Raf, pa - ta[fresh])  # R_aᵀ (p − t_a)
+            local_b[fresh] = np.einsum("kji,kj->ki", Rbf, pb - tb[fresh])
+            normal_a[fresh] = np.einsum("kji,kj->ki", Raf, normal)
+        point_a = np.einsum("kij,kj->ki", Ra, local_a) + ta
+        point_b = np.einsum("kij,kj->ki", Rb, local_b) + tb
+        normal_w = np.einsum("kij,kj->ki", Ra, normal_a)
+        for n, k in enumerate(moved):
+            record = _PairRecord(
+                rel[n],
+                float(dist[n]),
+                local_a[n],
+                local_b[n],
+                normal_a[n],
+                point_a[n],
+                point_b[n],
+                normal_w[n],
+                poses[il[k]],
+                poses[jl[k]],
+            )
+            self._pairs[keys[k]] = record
+            if record.distance < distance:
+                out.append(record.result(keys[k]))
         return sorted(out, key=lambda c: c.distance)
+
+    def _exact_many(
+        self, pairs: list[tuple[_Body, _Body]]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Exact distances of many body pairs in one loop: distances, world witness points
+        on a and on b, unit normals from b to a."""
+        d = np.full(len(pairs), np.inf)
+        pa, pb, normal = np.zeros((3, len(pairs), 3))
+        res, request, distance = self._result, self._request, coal.distance
+        for k, (ea, eb) in enumerate(pairs):
+            for oa, _ in ea.objects:
+                for ob, _ in eb.objects:
+                    res.clear()
+                    dk = distance(oa, ob, request, res)
+                    if dk < d[k]:
+                        d[k] = dk
+                        pa[k] = res.getNearestPoint1()
+                        pb[k] = res.getNearestPoint2()
+                        normal[k] = res.normal
+        # coal's normal points from the first object to the second; for meshes (BVH)
+        # coal leaves it unset (garbage), so it comes from the witness points there:
+        # b → a is pa − pb when apart, pb − pa when penetrating
+        normal = -normal
+        valid = np.abs(np.linalg.norm(normal, axis=1) - 1.0) < 1e-6
+        if not valid.all():
+            gap = (pa - pb) * np.where(d < 0, -1.0, 1.0)[:, None]
+            length = np.linalg.norm(gap, axis=1, keepdims=True)
+            derived = np.divide(gap, length, out=np.zeros_like(gap), where=length > 1e-12)
+            normal[~valid] = derived[~valid]
+        return d, pa, pb, normal
 
     def contacts(self, a: PathLike, b: PathLike, *, max_contacts: int = 4) -> list[Contact]:
         """The contacts of two penetrating bodies (empty if they do not touch)."""
@@ -374,36 +509,79 @@ class CollisionScene:
         (``("pr2", "kitchen")``: robot–environment; ``("pr2", "pr2")``: self-distances).
         Candidates come from an axis-aligned box test over coal's world AABBs (vectorised;
         the Python bindings of coal 3 expose no usable broadphase callback), then every
-        candidate gets an exact distance query; pairs whose bodies did not move since the
-        last call reuse their result.
+        candidate gets an exact distance query — except pairs whose relative pose did not
+        change since their last query (e.g. furniture while only the robot moves), which
+        reuse it.
         """
-        paths = list(self._bodies)
-        if len(paths) < 2:
-            return []
-        lo = np.empty((len(paths), 3))
-        hi = np.empty((len(paths), 3))
-        for i, p in enumerate(paths):
-            lo[i], hi[i] = self._bounds([p])
-        gap = np.maximum(lo[:, None, :] - hi[None, :, :], lo[None, :, :] - hi[:, None, :])
-        near = np.all(gap < distance, axis=2)
+        return self._query(*self._candidates(distance, between), distance)
+
+    def _candidates(
+        self, distance: float, between: tuple[PathLike, PathLike] | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        index = self._index()
+        if len(index.paths) < 2:
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+        near = self._near(distance)
         if between is not None:
-            ga, gb = (np.array([Path(g).is_prefix_of(p) for p in paths]) for g in between)
+            ga, gb = (np.array([Path(g).is_prefix_of(p) for p in index.paths]) for g in between)
             near &= (ga[:, None] & gb[None, :]) | (gb[:, None] & ga[None, :])
         ii, jj = np.nonzero(np.triu(near, k=1))
-        out = []
-        cache: dict[tuple[Path, Path], tuple[np.ndarray, np.ndarray, ClosestPoints]] = {}
-        for i, j in zip(ii.tolist(), jj.tolist(), strict=True):
-            a, b = paths[i], paths[j]
-            if self._skipped(a, b):
-                continue
-            ea, eb = self._bodies[a], self._bodies[b]
-            known = self._pairs.get((a, b))
-            if known is not None and known[0] is ea.T_world_body and known[1] is eb.T_world_body:
-                cp = known[2]  # neither body moved since: reuse the exact result
-            else:
-                cp = self._closest(a, b, ea, eb)
-            cache[(a, b)] = (ea.T_world_body, eb.T_world_body, cp)
-            if cp.distance < distance:
-                out.append(cp)
-        self._pairs.update(cache)
-        return sorted(out, key=lambda c: c.distance)
+        return ii, jj
+
+    def candidates(
+        self, distance: float, *, between: tuple[PathLike, PathLike] | None = None
+    ) -> list[tuple[Path, Path]]:
+        """The broadphase's answer: body pairs whose world AABBs are closer than
+        ``distance`` (kinematic parent–child and excluded pairs left out)."""
+        paths = self._index().paths
+        ii, jj = self._candidates(distance, between)
+        return [(paths[i], paths[j]) for i, j in zip(ii.tolist(), jj.tolist(), strict=True)]
+
+    def objects(self, body: PathLike) -> list[Any]:
+        """The coal ``CollisionObject`` of each collision shape of ``body``, placed at
+        the current configuration (for queries of your own; do not move them)."""
+        return [obj for obj, _ in self._entry(body).objects]
+
+
+@dataclass(frozen=True)
+class _Index:
+    """The scene's bodies in a fixed order, and the pairs never queried (itself, the
+    kinematic parent, user exclusions)."""
+
+    paths: list[Path]
+    where: dict[Path, int]
+    skip: np.ndarray
+    objects: list[Any]  # every coal object, body by body
+    starts: np.ndarray  # index of each body's first object
+
+
+@dataclass
+class _PairRecord:
+    """The last result of a pair: T_a⁻¹T_b (3×4) of its last exact query, the result in
+    the bodies' frames and in the world for the poses ``T_a``, ``T_b`` it was made for."""
+
+    rel: np.ndarray
+    distance: float
+    local_a: np.ndarray
+    local_b: np.ndarray
+    normal_a: np.ndarray
+    point_a: np.ndarray
+    point_b: np.ndarray
+    normal: np.ndarray
+    T_a: np.ndarray
+    T_b: np.ndarray
+    cp: ClosestPoints | None = None
+
+    def result(self, pair: tuple[Path, Path]) -> ClosestPoints:
+        if self.cp is None:
+            self.cp = ClosestPoints(
+                pair[0],
+                pair[1],
+                self.distance,
+                self.point_a,
+                self.point_b,
+                self.normal,
+                self.local_a,
+                self.local_b,
+            )
+        return self.cp
