@@ -345,18 +345,18 @@ def test_the_frame_publisher_equals_local_forward_kinematics(net):
     try:
         fk = ForwardKinematics(scratch, "panda", backend="casadi")
         values = {"panda_joint1": 0.3, "panda_joint4": -1.2, "panda/joints/panda_joint6": 1.0}
-        cs.put(listener.keys.joint_states, joint_state_message(values))
         poses = fk.poses(
             fk.vector({"panda_joint1": 0.3, "panda_joint4": -1.2, "panda_joint6": 1.0})
         )
         hand = "panda/links/panda_hand"
-        assert wait_for(
-            lambda: (
-                hand in listener.poses
-                and np.allclose(listener.poses[hand], poses["panda_hand"], atol=1e-6)
-            ),
-            timeout=5.0,
-        )
+
+        def streamed() -> bool:  # joint states are a stream: a put before the publisher's
+            cs.put(listener.keys.joint_states, joint_state_message(values))  # subscription
+            return hand in listener.poses and np.allclose(  # reached this session is lost
+                listener.poses[hand], poses["panda_hand"], atol=1e-6
+            )
+
+        assert wait_for(streamed, timeout=5.0)
         for name, T in poses.items():
             assert np.abs(listener.poses[f"panda/links/{name}"] - T).max() < 1e-12
         # static frames (the root link) come once, and late joiners get them by query

@@ -63,6 +63,8 @@ class _Peer:
         self._lock = threading.RLock()
         self._staged: list[Change] = []
         self._subscribers: list[Any] = []
+        # messages held back while a snapshot or history is on its way (None: none is)
+        self._pending: list[dict] | None = []
         self._applied = threading.Condition(self._lock)
 
     def _start(self) -> None:
@@ -75,6 +77,22 @@ class _Peer:
     def resync(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
+    def _apply(self, doc: dict) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _receive(self, sample: Any) -> None:
+        """A published message: held back while a snapshot is on its way, else applied."""
+        try:
+            doc = parse(sample.payload.to_bytes())
+            int(doc["version"])
+        except Exception:
+            return  # not ours or malformed: ignore, the server's snapshot stays the truth
+        with self._lock:
+            if self._pending is not None:
+                self._pending.append(doc)
+                return
+            self._apply(doc)
+
     def _on_liveliness(self, sample: Any) -> None:
         import zenoh
 
@@ -82,7 +100,7 @@ class _Peer:
             self.connected = False  # the server is gone: keep the mirror, wait for it
         elif not self.connected:
             # back (e.g. restarted from its journal): resynchronise outside Zenoh's thread
-            threading.Thread(target=self._reconnect, daemon=True).start()
+            self._background_resync()
 
     def _reconnect(self) -> None:
         try:
@@ -106,6 +124,7 @@ class _Peer:
         deadline = time.monotonic() + self.timeout
         while True:
             remaining = max(0.05, deadline - time.monotonic())
+            asked = time.monotonic()
             for r in self.session.get(key, payload=payload, timeout=remaining):
                 if r.ok is not None:
                     answer = parse(r.ok.payload.to_bytes())
@@ -115,10 +134,13 @@ class _Peer:
                             str(err.get("type")), str(err.get("message")), err.get("tag")
                         )
                     return answer
-            if time.monotonic() >= deadline:
+            # no queryable yet returns at once: retry. A server that took the query and
+            # did not answer in time is not asked again (a change might be applied twice).
+            now = time.monotonic()
+            if now >= deadline or now - asked >= 0.5 * remaining:
                 raise KineverseError(
-                    f"no server answered {key} within {self.timeout} s; "
-                    "is `kineverse serve` running and reachable?"
+                    f"no server answered {key} within {self.timeout} s; is `kineverse serve` "
+                    "running and reachable? (a change request may still have been applied)"
                 )
             time.sleep(0.05)
 
@@ -210,14 +232,13 @@ class ModelClient(_Peer):
         self._snapshot_version = -1
         self._data: dict[str, Any] = {}
         self._constraints = ConstraintIndex()
-        self._pending: list[dict] | None = []
         self._callbacks: list[tuple[Path, Callable[[Path], Any]]] = []
         self._constraint_callbacks: list[tuple[frozenset[km.Symbol], Callable[..., Any]]] = []
         self._path_versions: dict[Path, int] = {}
         # one subscriber (``root/**`` matches ``root`` too): Zenoh delivers one
         # subscriber's samples in order, two subscribers' samples in any order
         self._subscribers = [
-            session.declare_subscriber(self.keys.subtree(self.root), self._on_update)
+            session.declare_subscriber(self.keys.subtree(self.root), self._receive)
         ]
         self._start()
 
@@ -239,18 +260,6 @@ class ModelClient(_Peer):
             self._notice(self._snapshot_version, exact=True)
             for doc in sorted(pending, key=lambda d: d["version"]):
                 self._apply(doc)
-
-    def _on_update(self, sample: Any) -> None:
-        try:
-            doc = parse(sample.payload.to_bytes())
-            int(doc["version"])
-        except Exception:
-            return  # not ours or malformed: ignore, the server's snapshot stays the truth
-        with self._lock:
-            if self._pending is not None:
-                self._pending.append(doc)
-                return
-            self._apply(doc)
 
     def _apply(self, doc: dict) -> None:
         if doc["version"] <= self._snapshot_version:
@@ -360,9 +369,8 @@ class OperationsClient(_Peer):
         self.paths = None if paths is None else [str(Path(p)) for p in paths]
         #: The locally rebuilt model (its own ``version`` counts local changes).
         self.model = Model(registry=registry)
-        self._pending: list[dict] | None = []
         self._resyncing = threading.Lock()
-        self._subscribers = [session.declare_subscriber(self.keys.ops, self._on_ops)]
+        self._subscribers = [session.declare_subscriber(self.keys.ops, self._receive)]
         self._start()
 
     def resync(self) -> None:
@@ -398,18 +406,6 @@ class OperationsClient(_Peer):
         if changes:
             self.model.change(changes)
             self.model.dispatch_events()
-
-    def _on_ops(self, sample: Any) -> None:
-        try:
-            doc = parse(sample.payload.to_bytes())
-            int(doc["version"])
-        except Exception:
-            return
-        with self._lock:
-            if self._pending is not None:
-                self._pending.append(doc)
-                return
-            self._apply(doc)
 
     def _apply(self, doc: dict) -> None:
         version = int(doc["version"])

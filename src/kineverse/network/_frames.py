@@ -226,11 +226,14 @@ class FramePublisher:
             self._warn_once("malformed", f"ignoring a malformed joint state: {exc}")
             return
         with self._lock:
+            used = set(self._dynamic[2])
             for name, value in zip(names, positions, strict=True):
                 symbol = self._symbol(name)
                 if symbol is None:
-                    self._warn_once(name, f"joint state names {name!r}, which no frame uses")
+                    self._warn_once(name, f"ignoring joint state {name!r}: not a joint or symbol")
                     continue
+                if symbol not in used:  # kept: a later model change may bring its frames
+                    self._warn_once(name, f"joint state {name!r}: no frame depends on it (yet)")
                 self.values[symbol] = float(value)
 
     def _warn_once(self, key: str, message: str) -> None:
