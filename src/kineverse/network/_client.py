@@ -231,7 +231,7 @@ class ModelClient(_Peer):
         self.root = Path(root)
         self._snapshot_version = -1
         self._data: dict[str, Any] = {}
-        self._constraints = ConstraintIndex()
+        self._constraints: ConstraintIndex | None = None  # built when first asked for
         self._callbacks: list[tuple[Path, Callable[[Path], Any]]] = []
         self._constraint_callbacks: list[tuple[frozenset[km.Symbol], Callable[..., Any]]] = []
         self._path_versions: dict[Path, int] = {}
@@ -253,9 +253,9 @@ class ModelClient(_Peer):
             self._snapshot_version = int(reply["version"])
             self._path_versions = {}
             self._data = _build(self.root, data) if data is not None else {}
-            self._constraints = ConstraintIndex()
-            for path, c in find_constraints(self._data, Path()):
-                self._constraints.add(path, c)
+            self._constraints = None
+            if self._constraint_callbacks:
+                self._index()  # callbacks need to know which constraints an update touches
             pending, self._pending = self._pending or [], None
             self._notice(self._snapshot_version, exact=True)
             for doc in sorted(pending, key=lambda d: d["version"]):
@@ -271,13 +271,16 @@ class ModelClient(_Peer):
             else Model.read_snapshot(doc["snapshot"], registry=self.registry)
         )
         touched: set[km.Symbol] = set()
-        for p, c in find_constraints(lookup(self._data, path), path):
-            self._constraints.discard(p)
-            touched |= c.symbols
+        index = self._constraints
+        if index is not None:
+            for p, c in find_constraints(lookup(self._data, path), path):
+                index.discard(p)
+                touched |= c.symbols
         self._data = _set(self._data, path, value)
-        for p, c in find_constraints(lookup(self._data, path), path):
-            self._constraints.add(p, c)
-            touched |= c.symbols
+        if index is not None:
+            for p, c in find_constraints(lookup(self._data, path), path):
+                index.add(p, c)
+                touched |= c.symbols
         self._path_versions[path] = int(doc["version"])
         self._notice(int(doc["version"]))
         for registered, callback in list(self._callbacks):
@@ -285,7 +288,16 @@ class ModelClient(_Peer):
                 callback(path)
         for symbols, on_constraints in list(self._constraint_callbacks):
             if symbols & touched:
-                on_constraints(self._constraints.affecting(symbols))
+                on_constraints(self._index().affecting(symbols))
+
+    def _index(self) -> ConstraintIndex:
+        """The constraint index of the mirror (built on first use, then kept current)."""
+        with self._lock:
+            if self._constraints is None:
+                self._constraints = ConstraintIndex()
+                for path, c in find_constraints(self._data, Path()):
+                    self._constraints.add(path, c)
+            return self._constraints
 
     def _reflects(self, version: int, changed: list[str]) -> bool:
         """Whether the updates of batch ``version`` (its ``changed`` paths) are here."""
@@ -321,7 +333,7 @@ class ModelClient(_Peer):
     def constraints_affecting(self, symbols: Iterable[km.Symbol]) -> dict[Path, Constraint]:
         """The mirrored constraints mentioning any of ``symbols``."""
         with self._lock:
-            return self._constraints.affecting(symbols)
+            return self._index().affecting(symbols)
 
     def on_path(self, path: PathLike, callback: Callable[[Path], Any]) -> None:
         """Call ``callback(changed_path)`` for updates at, below or above ``path``."""
@@ -331,6 +343,7 @@ class ModelClient(_Peer):
         self, symbols: Iterable[km.Symbol], callback: Callable[[dict[Path, Constraint]], Any]
     ) -> None:
         """Call ``callback(constraints_affecting(symbols))`` when an update touches them."""
+        self._index()
         self._constraint_callbacks.append((frozenset(symbols), callback))
 
     def paths(self, root: PathLike = "", depth: int | None = None) -> list[Path]:
