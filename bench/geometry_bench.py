@@ -78,11 +78,12 @@ def main() -> None:
 
     # the peer: coal's own calls alone for the same AABB candidates after everything
     # moved (no Python around them but the loop): the floor for any Python use of coal
-    def coal_loop(state: np.ndarray) -> float:
+    def coal_loop(state: np.ndarray, robot_pairs_only: bool = False) -> float:
         scene.update(state)
         pairs = [
             (oa, ob)
             for a, b in scene.candidates(0.3)
+            if not robot_pairs_only or "pr2" in (a[0], b[0])
             for oa in scene.objects(a)
             for ob in scene.objects(b)
         ]
@@ -97,6 +98,8 @@ def main() -> None:
         return median_time(run, 1)
 
     coal_only = statistics.median(coal_loop(s) for s in states) * 1e3
+    # ... and for the pairs with a robot body (what moves when only the robot moves)
+    coal_robot = statistics.median(coal_loop(s, True) for s in states) * 1e3
     report = {
         "bodies": len(scene.bodies),
         "build_s": build,
@@ -105,6 +108,7 @@ def main() -> None:
         "pairs_within_0_3m_ms": pairs,
         "pairs_within_0_3m_robot_moved_ms": robot_only,
         "coal_distance_calls_only_ms": coal_only,
+        "coal_distance_calls_robot_pairs_ms": coal_robot,
         "pairs_within_0_3m_unchanged_ms": unchanged,
         "pairs_within_0_3m_robot_kitchen_ms": robot_env,
         "pairs_within_0_3m_robot_self_ms": robot_self,

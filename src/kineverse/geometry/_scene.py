@@ -105,14 +105,19 @@ class Subworld:
             state = [state.get(s, 0.0) for s in self.symbols]
         values = np.asarray(state, dtype=float)
         out = self._function(values)
-        if self._last is None:
-            moved = range(len(self._entries))
-        else:  # only bodies depending on a changed value: the others keep their pose
-            changed = values != self._last
-            moved = np.nonzero(self._depends[:, changed].any(axis=1))[0].tolist()
-        self._last = values.copy()
         T, R, p = out["T"], out["R"], out["p"]
-        for e in moved:
+        moving = None if self._last is None else self._depends[:, values != self._last].any(1)
+        self._last = values.copy()
+        if moving is None or moving.all():
+            for entry, t in zip(self._entries, T, strict=True):
+                entry.T_world_body = t
+            for obj, r, t in zip(self._objects, R, p, strict=True):
+                obj.setRotation(r)
+                obj.setTranslation(t)
+                obj.computeAABB()
+            return
+        # only bodies depending on a changed value: the others keep their pose
+        for e in np.nonzero(moving)[0].tolist():
             self._entries[e].T_world_body = T[e]
             for o in range(self._first[e], self._first[e + 1]):
                 obj = self._objects[o]
