@@ -3,8 +3,9 @@ process, two sessions; the late joiners in a process of their own).
 
 apply → client callback latency (the server's model accepting a batch → the callback of
 a mirror in another session; submit → callback too), the late-joiner snapshot of the PR2
-plus the IAI kitchen, operations per second submitted by one client, and the raw Zenoh
-query round trip in the same run for reference.
+plus the IAI kitchen, operations per second submitted by one client (one operation per
+batch, no journal), how fast a client notices a SIGKILLed ``kineverse serve``, and the
+raw Zenoh query round trip in the same run for reference.
 
 Run: ``python bench/network_bench.py [--json]``
 """
@@ -60,6 +61,33 @@ for _ in range(int(sys.argv[3])):
     client.close()
 print(json.dumps(times))
 """
+
+
+def server_loss_ms(times: int) -> float:
+    """How long a client takes to notice that a ``kineverse serve`` process was killed
+    (SIGKILL): the liveliness token goes with the process' connection. Median."""
+    found = []
+    for _ in range(times):
+        ep = endpoint()
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "kineverse", "serve", "--world", "loss", "--listen", ep],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        session = open_session(connect=[ep])
+        try:
+            client = ModelClient(session, "loss", timeout=30.0)
+            start = time.perf_counter()
+            proc.kill()
+            while client.connected and time.perf_counter() - start < 10.0:
+                time.sleep(0.0005)
+            found.append((time.perf_counter() - start) * 1e3)
+            client.close()
+        finally:
+            proc.kill()
+            proc.wait()
+            session.close()
+    return statistics.median(found)
 
 
 def main() -> None:
@@ -133,6 +161,7 @@ def main() -> None:
     ).stdout
     times = json.loads(out.strip().splitlines()[-1])
     q.undeclare()
+    loss_ms = server_loss_ms(args.samples // 40 or 1)
     report = {
         "apply_to_callback_us": {
             "p50": statistics.median(latencies),
@@ -145,6 +174,7 @@ def main() -> None:
         "snapshot_ms": statistics.median(times),
         "ops_per_s": ops_per_s,
         "zenoh_rtt_us": statistics.median(rtts),
+        "server_loss_noticed_ms": loss_ms,
         "operations": len(server.model.tags),
     }
     server.close()
