@@ -12,7 +12,20 @@ def test_help_lists_the_commands(capsys):
     with pytest.raises(SystemExit) as info:
         main(["--help"])
     assert info.value.code == 0
-    assert "demo" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    for command in ("demo", "inspect", "fk", "serve", "upload", "list", "save", "load", "show"):
+        assert command in text
+    assert "publish-frames" in text
+
+
+@pytest.mark.parametrize(
+    "command", ["serve", "upload", "list", "save", "load", "show", "publish-frames"]
+)
+def test_every_network_command_has_help(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    assert "--world" in capsys.readouterr().out
 
 
 def test_demo_diffdrive_writes_a_png_and_prints_json(tmp_path, capsys):
@@ -37,7 +50,7 @@ def test_console_script_points_at_main():
 
 def test_module_runs_as_a_program():
     result = subprocess.run(
-        [sys.executable, "-m", "kineverse.cli._main", "--version"],
+        [sys.executable, "-m", "kineverse", "--version"],
         capture_output=True,
         text=True,
         check=True,

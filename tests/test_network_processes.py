@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from kineverse.cli import main
 from kineverse.model import Append, Set
-from kineverse.network import ModelClient, OperationsClient, open_session
+from kineverse.network import FrameListener, ModelClient, OperationsClient, open_session
 from robots import URDFS
 from test_network import free_endpoint, wait_for
 
@@ -233,6 +233,23 @@ def test_the_command_line_tools_end_to_end(tmp_path, capsys):
         part = tmp_path / "part.json"
         assert main(["save", str(part), "--path", "fetch/links/base_link", *on_b]) == 0
         assert len(json.loads(part.read_text())["operations"]) < upload["operations"]
+        # the frame publisher as its own process, on the uploaded robot
+        publisher = subprocess.Popen(
+            [sys.executable, "-m", "kineverse", "publish-frames", "--rate", "20", *on_a],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        session = open_session(connect=[first])
+        try:
+            listener = FrameListener(session, "cli", timeout=20.0)
+            gripper = "fetch/links/gripper_link"
+            assert wait_for(lambda: gripper in listener.poses, timeout=30.0)
+            listener.close()
+        finally:
+            publisher.terminate()
+            publisher.wait(timeout=10)
+            session.close()
         # errors say what is wrong, with a non-zero status
         assert main(["show", "fetch/nothing", *on_a]) == 1
         assert "nothing at 'fetch/nothing'" in capsys.readouterr().err
