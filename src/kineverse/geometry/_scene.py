@@ -427,8 +427,9 @@ class CollisionScene:
         point_b = np.einsum("kij,kj->ki", Rb, local_b) + tb
         normal_w = np.einsum("kij,kj->ki", Ra, normal_a)
         for n, k in enumerate(moved):
+            carried = known[n] if same[n] else None
             record = _PairRecord(
-                rel[n],
+                rel[n] if carried is None else carried.rel,  # no drift: the exact query's
                 float(dist[n]),
                 local_a[n],
                 local_b[n],
