@@ -13,7 +13,7 @@ import threading
 import time
 import warnings
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import zenoh
@@ -112,7 +112,7 @@ class FramePublisher:
         *,
         root: PathLike = "",
         rate: float = 30.0,
-        backend: str = "casadi",
+        backend: Literal["casadi", "c"] = "casadi",
         registry: Registry = DEFAULT_REGISTRY,
         timeout: float = 5.0,
     ) -> None:
@@ -172,7 +172,7 @@ class FramePublisher:
             for pose in dynamic:
                 used |= km.free_symbols(pose)
             symbols = tuple(sorted(used, key=lambda s: s.name))
-            function = km.compile(dynamic, symbols, backend=self.backend)  # type: ignore[arg-type]
+            function = km.compile(dynamic, symbols, backend=self.backend)
         short: dict[str, km.Symbol | None] = {}
         for s in symbols:
             name = s.dof.rsplit("/", 1)[-1]
