@@ -92,6 +92,24 @@ def test_a_late_client_mirrors_500_operations_including_constraints(net):
     assert set(subtree.data) == {"robot"} and set(subtree.data["robot"]) == {"limits"}
 
 
+def test_a_subtree_client_sees_its_ancestor_replaced_in_one_piece(net):
+    _, _, cs, _, _ = net
+    writer = ModelClient(cs, "test")
+    writer.submit([Append("robot", Set("robot", {"limits": {"q0": 1.0}, "name": "r"}))])
+    sub = ModelClient(cs, "test", root="robot/limits")
+    assert sub.get("robot/limits/q0") == 1.0
+    seen = []
+    sub.on_path("robot/limits", seen.append)
+    writer.submit([Replace("robot", Set("robot", {"limits": {"q1": 2.0}, "name": "r"}))])
+    assert wait_for(lambda: sub.has("robot/limits/q1"))
+    assert not sub.has("robot/limits/q0") and not sub.has("robot/name")  # only its part
+    assert seen
+    writer.submit([Replace("robot", Set("robot", {"name": "r"}))])  # its root is gone
+    assert wait_for(lambda: not sub.has("robot/limits"))
+    sub.close()
+    writer.close()
+
+
 def test_updates_after_the_snapshot_arrive_in_order_with_callbacks(net):
     _, _, cs, _, _ = net
     client = ModelClient(cs, "test")

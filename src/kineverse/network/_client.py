@@ -264,24 +264,35 @@ class ModelClient(_Peer):
     def _apply(self, doc: dict) -> None:
         if doc["version"] <= self._snapshot_version:
             return  # already in the snapshot
-        path = Path(doc["path"])
+        changed = Path(doc["path"])
         value = (
             _DELETED
             if doc.get("deleted")
             else Model.read_snapshot(doc["snapshot"], registry=self.registry)
         )
+        path = changed
+        if len(changed) < len(self.root):  # an ancestor replaced in one piece: our part
+            path = self.root
+            if value is not _DELETED:
+                value = lookup(value, self.root.relative_to(changed))
+                value = _DELETED if value is MISSING else value
         touched: set[km.Symbol] = set()
         index = self._constraints
         if index is not None:
             for p, c in find_constraints(lookup(self._data, path), path):
                 index.discard(p)
                 touched |= c.symbols
-        self._data = _set(self._data, path, value)
+        try:
+            self._data = _set(self._data, path, value)
+        except KineverseError:  # its parent is not in the mirror: something was missed
+            self._pending = [doc]
+            self._background_resync()
+            return
         if index is not None:
             for p, c in find_constraints(lookup(self._data, path), path):
                 index.add(p, c)
                 touched |= c.symbols
-        self._path_versions[path] = int(doc["version"])
+        self._path_versions[changed] = int(doc["version"])
         self._notice(int(doc["version"]))
         for registered, callback in list(self._callbacks):
             if registered.overlaps(path):
@@ -306,7 +317,7 @@ class ModelClient(_Peer):
         return all(
             self._path_versions.get(p, -1) >= version
             for p in map(Path, changed)
-            if self.root.is_prefix_of(p) or not self.root
+            if self.root.overlaps(p)
         )
 
     def _wait_reflected(self, reply: dict[str, Any]) -> None:

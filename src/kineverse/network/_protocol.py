@@ -61,8 +61,10 @@ class Keys:
         self.frames_static = f"{self.root}/frames_static"
 
     def model(self, path: Path) -> str:
-        """The key of one model path (its updates)."""
-        return f"{self.root}/model/{path}" if path else f"{self.root}/model"
+        """The key expression an update of ``path`` is published on: ``…/model/<path>/**``,
+        so it reaches the subscribers of ``path``'s ancestors *and* of its descendants (a
+        value replaced in one piece changes everything below it)."""
+        return f"{self.root}/model/{path}/**" if path else f"{self.root}/model/**"
 
     def subtree(self, path: Path) -> str:
         """The key expression of a subtree's updates."""
