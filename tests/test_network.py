@@ -208,10 +208,8 @@ def test_the_client_notices_a_lost_server_and_resynchronises(net):
     client.submit([Append("a", Set("a", 1))])
     assert client.connected
     server.close()
-    start = time.monotonic()
+    # bounded wait, no timing assertion: network_bench measures how fast (server_loss_*)
     assert wait_for(lambda: not client.connected, timeout=2.0)
-    lost_after = time.monotonic() - start
-    assert lost_after < 0.5  # on loopback this is well under 100 ms (see the notes)
     # a batch the client never saw, accepted while it was away
     with (tmp_path / "journal.jsonl").open("a") as f:
         f.write(json.dumps(encode_changes([Append("b", Set("b", 2))], DEFAULT_REGISTRY)) + "\n")
