@@ -197,22 +197,35 @@ def from_json(doc: Mapping[str, Any]) -> Any:
     placeholders = [ca.SX.sym("_custom") for _ in raw_customs]
     sx_nodes = _read_nodes(raw_nodes, placeholders)
 
-    matrices: list[ca.SX] = []
+    shapes: list[tuple[int, int]] = []
+    elements: list[int] = []
+    n_nodes = len(sx_nodes)
     for j, raw in enumerate(raw_exprs):
         where = f"exprs[{j}]"
         if not isinstance(raw, Mapping):
             raise SerializationError(f"{where}: must be an object")
         shape = _field(raw, "shape", list, where)
-        if len(shape) != 2 or not all(isinstance(s, int) and s >= 0 for s in shape):
+        if len(shape) != 2 or not all(type(s) is int and s >= 0 for s in shape):
             raise SerializationError(f"{where}: shape must be two non-negative integers")
         data = _field(raw, "data", list, where)
         if len(data) != shape[0] * shape[1]:
             raise SerializationError(f"{where}: {len(data)} elements for shape {shape}")
-        elems = [sx_nodes[_index(d, len(sx_nodes), where)] for d in data]
-        if not elems:
-            matrices.append(ca.SX(shape[0], shape[1]))
-        else:  # row-major elements: one concatenation, reshaped column-major, transposed
-            matrices.append(ca.reshape(ca.vertcat(*elems), shape[1], shape[0]).T)
+        if not all(type(d) is int and 0 <= d < n_nodes for d in data):
+            for d in data:
+                _index(d, n_nodes, where)  # raises, naming the bad element
+        shapes.append((shape[0], shape[1]))
+        elements.extend(data)
+    # every element in one concatenation, split per expression; row-major elements are
+    # reshaped column-major and transposed
+    offsets = [0]
+    for r, c in shapes:
+        offsets.append(offsets[-1] + r * c)
+    column = ca.vertcat(*[sx_nodes[d] for d in elements]) if elements else ca.SX(0, 1)
+    pieces = ca.vertsplit(column, offsets) if shapes else []
+    matrices: list[ca.SX] = [
+        ca.reshape(piece, c, r).T if r * c else ca.SX(r, c)
+        for piece, (r, c) in zip(pieces, shapes, strict=True)
+    ]
 
     key_of = {p.element_hash(): k for k, p in enumerate(placeholders)}
     built: dict[int, CustomNode] = {}
@@ -268,6 +281,7 @@ def from_json(doc: Mapping[str, Any]) -> Any:
 
 def _read_nodes(raw_nodes: list, placeholders: list[ca.SX]) -> list[ca.SX]:
     out: list[ca.SX] = []
+    unary, binary = ca.SX.unary, ca.SX.binary
     for i, raw in enumerate(raw_nodes):
         where = f"nodes[{i}]"
         if not isinstance(raw, list) or not raw or not isinstance(raw[0], str):
@@ -292,11 +306,13 @@ def _read_nodes(raw_nodes: list, placeholders: list[ca.SX]) -> list[ca.SX]:
             code, arity = _OPS[op]
             if len(args) != arity:
                 raise SerializationError(f"{where}: {op!r} takes {arity} argument(s)")
-            operands = [out[_index(a, i, where)] for a in args]
+            if not all(type(a) is int and 0 <= a < i for a in args):
+                for a in args:
+                    _index(a, i, where)  # raises, naming the bad operand
             out.append(
-                ca.SX.unary(code, operands[0])
+                unary(code, out[args[0]])
                 if arity == 1
-                else ca.SX.binary(code, operands[0], operands[1])
+                else binary(code, out[args[0]], out[args[1]])
             )
         else:
             raise SerializationError(
