@@ -72,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
         "  kineverse demo lockbox --dt 0.19\n"
         "  kineverse inspect robot.urdf\n"
         "  kineverse fk robot.urdf --q elbow_joint=0.5 --json\n"
+        "  kineverse serve --journal world.jsonl &\n"
+        "  kineverse upload robot.urdf --base diff-drive && kineverse list\n"
         "run 'kineverse COMMAND --help' for a command's options",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -137,10 +137,14 @@ class _Peer:
             # no queryable yet returns at once: retry. A server that took the query and
             # did not answer in time is not asked again (a change might be applied twice).
             now = time.monotonic()
-            if now >= deadline or now - asked >= 0.5 * remaining:
+            taken = now - asked >= 0.5 * remaining
+            if now >= deadline or taken:
                 raise KineverseError(
-                    f"no server answered {key} within {self.timeout} s; is `kineverse serve` "
-                    "running and reachable? (a change request may still have been applied)"
+                    f"a server took {key} but did not answer within {self.timeout} s (a "
+                    "change may still have been applied; raise timeout= / --timeout)"
+                    if taken
+                    else f"no server answered {key} within {self.timeout} s; is "
+                    "`kineverse serve` running and reachable?"
                 )
             time.sleep(0.05)
 
