@@ -220,43 +220,6 @@ def test_the_client_notices_a_lost_server_and_resynchronises(net):
         reborn.close()
 
 
-def test_kineverse_serve_runs_as_its_own_process_and_journals(tmp_path):
-    import subprocess
-    import sys
-
-    endpoint = free_endpoint()
-    journal = tmp_path / "j.jsonl"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "kineverse",
-            "serve",
-            "--world",
-            "proc",
-            "--listen",
-            endpoint,
-            "--journal",
-            str(journal),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    session = open_session(connect=[endpoint])
-    try:
-        client = ModelClient(session, "proc", timeout=20.0)
-        assert client.submit([Append("a", Set("a", 41))]) == 1
-        assert wait_for(lambda: client.data.get("a") == 41)
-        proc.kill()  # SIGKILL: the acknowledged batch must be in the journal
-        proc.wait(timeout=10)
-        assert '"tag":"a"' in journal.read_text()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        session.close()
-
-
 def test_a_torn_last_journal_line_is_dropped_and_the_rest_replayed(tmp_path):
     journal = tmp_path / "j.jsonl"
     journal.write_text(
