@@ -298,9 +298,11 @@ class ModelClient(_Peer):
                 touched |= c.symbols
         self._path_versions[changed] = int(doc["version"])
         self._notice(int(doc["version"]))
+        covered = [Path(p) for p in doc.get("changed", [])] or [changed]
         for registered, callback in list(self._callbacks):
-            if registered.overlaps(path):
-                callback(path)
+            for p in covered:
+                if registered.overlaps(p):
+                    callback(p)
         for symbols, on_constraints in list(self._constraint_callbacks):
             if symbols & touched:
                 on_constraints(self._index().affecting(symbols))
@@ -318,8 +320,9 @@ class ModelClient(_Peer):
         """Whether the updates of batch ``version`` (its ``changed`` paths) are here."""
         if self._snapshot_version >= version:
             return True
-        return all(
-            self._path_versions.get(p, -1) >= version
+        seen = self._path_versions
+        return all(  # an update of p or of an ancestor of p (which covers it) is here
+            any(seen.get(Path(p[:n]), -1) >= version for n in range(len(p), 0, -1))
             for p in map(Path, changed)
             if self.root.overlaps(p)
         )

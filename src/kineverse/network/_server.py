@@ -143,18 +143,22 @@ class ModelServer:
             query.reply(query.key_expr, _error(exc))
 
     def _publish(self, changed: set[Path], version: int) -> None:
-        for path in sorted(changed, key=len):  # parents before children
-            found = self.model.has(path)
+        """One update per topmost changed path (its value holds every change below it),
+        listing the changed paths it covers; parents before children."""
+        tops = [p for p in changed if not any(Path(p[:n]) in changed for n in range(1, len(p)))]
+        for top in sorted(tops, key=len):
+            found = self.model.has(top)
             doc: dict[str, Any] = {
                 "v": PROTOCOL_VERSION,
                 "version": version,
-                "path": str(path),
+                "path": str(top),
                 "deleted": not found,
+                "changed": sorted(str(p) for p in changed if top.is_prefix_of(p)),
             }
             if found:
-                doc["snapshot"] = self.model.snapshot(path)
+                doc["snapshot"] = self.model.snapshot(top)
             # BLOCK: a burst of updates waits for the link instead of being dropped
-            self.session.put(self.keys.model(path), json.dumps(doc), congestion_control=_BLOCK)
+            self.session.put(self.keys.model(top), json.dumps(doc), congestion_control=_BLOCK)
 
     # -- read queries -------------------------------------------------------------------------
     def _reader(self, key: str, answer: Callable[[dict[str, Any]], dict[str, Any]]) -> Any:
