@@ -148,8 +148,11 @@ def main() -> None:
     ops_per_s = n / (time.perf_counter() - start)
 
     # late-joiner snapshot of the PR2 plus the kitchen
-    writer.submit(robot_ops("kitchen", "kitchen"))
-    version = writer.submit(robot_ops("pr2", "pr2"))
+    uploads = [robot_ops("kitchen", "kitchen"), robot_ops("pr2", "pr2")]
+    start = time.perf_counter()
+    for ops in uploads:  # one batch each, returned when the writer's mirror has it
+        version = writer.submit(ops)
+    upload_ms = (time.perf_counter() - start) * 1e3
     client.wait_for(version, timeout=30.0)  # the other mirror is done with its updates
     # a late joiner is a new process: it joins (and leaves) 7 times, the median counts
     out = subprocess.run(
@@ -173,6 +176,7 @@ def main() -> None:
         },
         "snapshot_ms": statistics.median(times),
         "ops_per_s": ops_per_s,
+        "upload_pr2_kitchen_ms": upload_ms,
         "zenoh_rtt_us": statistics.median(rtts),
         "server_loss_noticed_ms": loss_ms,
         "operations": len(server.model.tags),
