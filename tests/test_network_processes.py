@@ -230,6 +230,16 @@ def test_the_command_line_tools_end_to_end(tmp_path, capsys):
         again = tmp_path / "again.json"
         assert main(["save", str(again), *on_b]) == 0
         assert json.loads(again.read_text()) == json.loads(saved.read_text())
+        # other bases: the server's world frame is reused, not created again
+        for prefix, base, kind in (
+            ("bot", "omni", "OmniBaseJoint"),
+            ("arm", "fixed", "FixedJoint"),
+        ):
+            testbot = str(URDFS["testbot"])
+            assert main(["upload", testbot, "--prefix", prefix, "--base", base, *on_b]) == 0
+            capsys.readouterr()
+            assert main(["show", f"{prefix}/joints/base", *on_b]) == 0
+            assert capsys.readouterr().out.startswith(kind)
         part = tmp_path / "part.json"
         assert main(["save", str(part), "--path", "fetch/links/base_link", *on_b]) == 0
         assert len(json.loads(part.read_text())["operations"]) < upload["operations"]
