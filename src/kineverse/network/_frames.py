@@ -178,17 +178,7 @@ class FramePublisher:
             name = s.dof.rsplit("/", 1)[-1]
             short[name] = None if name in short else s  # None: ambiguous
         names = list(static)
-        rows = (
-            poses_from_matrices(np.stack([static[n] for n in names])) if names else np.zeros((0, 7))
-        )
-        text = json.dumps(
-            {
-                "v": PROTOCOL_VERSION,
-                "ok": True,
-                "version": self.mirror.version,
-                "frames": {n: list(map(float, r)) for n, r in zip(names, rows, strict=True)},
-            }
-        )
+        text = self._message(names, [static[n] for n in names], ok=True)
         with self._lock:
             self._dynamic = (dynamic_names, function, symbols)
             self._by_short = short
@@ -255,18 +245,16 @@ class FramePublisher:
         with self._lock:
             names, function, symbols = self._dynamic
             q = np.array([self.values.get(s, 0.0) for s in symbols])
-        rows = poses_from_matrices(function(q)) if function is not None else np.zeros((0, 7))
-        self._frames.put(
-            json.dumps(
-                {
-                    "v": PROTOCOL_VERSION,
-                    "version": self.mirror.version,
-                    "stamp": time.time(),
-                    "frames": {n: list(map(float, r)) for n, r in zip(names, rows, strict=True)},
-                }
-            )
-        )
+        poses = function(q) if function is not None else []
+        self._frames.put(self._message(names, poses, stamp=time.time()))
         self.published += 1
+
+    def _message(self, names: list[str], poses: Any, **extra: Any) -> str:
+        """A frames message: ``names`` with their 4×4 poses as ``x y z qx qy qz qw``."""
+        rows = poses_from_matrices(np.asarray(poses)) if len(names) else np.zeros((0, 7))
+        frames = {n: list(map(float, r)) for n, r in zip(names, rows, strict=True)}
+        doc = {"v": PROTOCOL_VERSION, "version": self.mirror.version, **extra, "frames": frames}
+        return json.dumps(doc)
 
     def _loop(self) -> None:
         period = 1.0 / self.rate
