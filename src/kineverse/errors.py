@@ -13,6 +13,7 @@ __all__ = [
     "GeometryError",
     "HistoryError",
     "KineverseError",
+    "LimitError",
     "OperationError",
     "PathError",
     "QPError",
@@ -92,6 +93,16 @@ class HistoryError(KineverseError):
         self.tag = tag
         self.path = path
         self.cause = cause
+
+
+class LimitError(KineverseError, ValueError):
+    """An input exceeds a resource limit (size of a number, an array, a document, the time
+    of a batch): ``limit`` names the limit, ``value`` is what the input asked for."""
+
+    def __init__(self, message: str, *, limit: str, value: object = None) -> None:
+        super().__init__(message)
+        self.limit = limit
+        self.value = value
 
 
 class GeometryError(KineverseError, ValueError):
