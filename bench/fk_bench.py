@@ -31,11 +31,12 @@ import pinocchio as pin
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import kineverse.math as km
 from _timing import per_call_us
+from kineverse import assets
 from kineverse.kinematics import ForwardKinematics, load_urdf
 from kineverse.model import Model, escape_part
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data"
+SHARED = assets.ROOT
 ERD = (
     pathlib.Path(sysconfig.get_paths()["purelib"])
     / "cmeel.prefix"

@@ -5,7 +5,9 @@ from __future__ import annotations
 import pathlib
 import sysconfig
 
-SHARED = pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "data"
+from kineverse import assets
+
+SHARED = assets.ROOT  # the data the project ships (kineverse.assets), one folder per package
 
 
 def _erd_root() -> pathlib.Path:

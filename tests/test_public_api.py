@@ -7,6 +7,7 @@ import sys
 import pytest
 
 import kineverse
+import kineverse.assets
 import kineverse.geometry as kgeo
 import kineverse.kinematics as kkin
 import kineverse.math as km
@@ -18,7 +19,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize(
-    "module", [kineverse, km, kmodel, kkin, kgeo, kmotion, knet, kineverse.errors]
+    "module", [kineverse, km, kmodel, kkin, kgeo, kmotion, knet, kineverse.errors, kineverse.assets]
 )
 def test_every_exported_name_exists(module):
     for name in module.__all__:

@@ -119,8 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     gal = demos.add_parser(
         "gallery",
         help="Table 4.1: one example per capability, pictures and the capability table",
-        description="Build, check and draw every gallery example (needs the checkout's "
-        "../shared/data) and write table_4_1.md.",
+        description="Build, check and draw every gallery example (the shipped models of "
+        "kineverse.assets and example-robot-data's PR2) and write table_4_1.md.",
     )
     gal.add_argument("--out", default="gallery", help="output directory (default: %(default)s)")
     gal.add_argument(

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import assets
 from .. import math as km
 from ..kinematics import (
     BallJoint,
@@ -34,7 +35,7 @@ from ..kinematics import (
 from ..model import Create, Model, Path, SetConstraint
 from . import fourbar
 
-DATA = FilePath(__file__).resolve().parents[3].parent / "shared" / "data"
+DATA = assets.ROOT
 MESHES = DATA / "kineverse_experiment_world" / "meshes"
 
 

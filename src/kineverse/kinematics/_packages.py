@@ -7,6 +7,8 @@ from collections.abc import Mapping
 from pathlib import Path as FilePath
 from urllib.parse import unquote, urlparse
 
+from ..assets import ROOT as ASSETS
+
 __all__ = ["PackageResolver"]
 
 
@@ -16,8 +18,9 @@ class PackageResolver:
     Search order: the explicit ``packages`` map (package name → directory), then every
     directory on ``ROS_PACKAGE_PATH`` (a directory named ``<pkg>`` or holding one, at most
     two levels deep), then the ancestors of the URDF file (``.../<pkg>/urdf/robot.urdf``,
-    or a directory beside them named ``<pkg>``). ``package:///a/b`` (no package name) is
-    looked up as ``a/b`` under those roots.
+    or a directory beside them named ``<pkg>``), then the packages shipped with Kineverse
+    (:mod:`kineverse.assets`: ``iai_kitchen``, ``fetch_description``, ...).
+    ``package:///a/b`` (no package name) is looked up as ``a/b`` under those roots.
     """
 
     def __init__(
@@ -50,13 +53,16 @@ class PackageResolver:
                     return ancestor
                 if (ancestor / name).is_dir():
                     return ancestor / name
+        shipped = ASSETS / name
+        if name and not name.startswith((".", "_")) and shipped.is_dir():
+            return shipped
         return None  # a 'package://' of an unknown package resolves to None
 
     def _roots(self) -> list[FilePath]:
         roots = [FilePath(r) for r in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if r]
         if self.base_dir is not None:
             roots += [self.base_dir, *self.base_dir.parents]
-        return roots
+        return [*roots, ASSETS]
 
     def _under_roots(self, inner: str) -> FilePath | None:
         for root in self._roots():

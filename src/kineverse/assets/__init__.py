@@ -1,0 +1,57 @@
+"""The models the demos, tests and examples use, shipped with Kineverse.
+
+Each folder is a ROS package directory (``package://<name>/...`` URIs resolve against it,
+built into the URDF loader's package resolution) carrying its upstream license and origin
+in ``ORIGIN.md``:
+
+* ``iai_kitchen`` — the IAI kitchen of the University of Bremen (code-iai/iai_maps,
+  BSD-style): ``urdf_obj/IAI_kitchen.urdf``, the model of the thesis' experiments.
+* ``fetch_description`` — the Fetch robot (ZebraDevs/fetch_ros), **CC BY-NC-SA 4.0
+  (non-commercial)**: ``robots/fetch.urdf`` with its meshes.
+* ``kineverse_experiment_world`` — the thesis' showcase URDFs and mechanism meshes (MIT).
+* ``kineverse`` — ``urdf/testbot.urdf`` and ``urdf/microwave.urdf`` (MIT).
+
+>>> from kineverse import assets
+>>> (assets.path("iai_kitchen") / "urdf_obj" / "IAI_kitchen.urdf").is_file()
+True
+"""
+
+from __future__ import annotations
+
+from pathlib import Path as FilePath
+
+from ..errors import KineverseError
+
+__all__ = ["ROOT", "names", "path", "urdf"]
+
+ROOT = FilePath(__file__).resolve().parent
+"""The folder holding the shipped packages."""
+
+_URDFS = {
+    "iai_kitchen": "iai_kitchen/urdf_obj/IAI_kitchen.urdf",
+    "fetch": "fetch_description/robots/fetch.urdf",
+    "fetch_thesis": "kineverse_experiment_world/urdf/fetch.urdf",
+    "testbot": "kineverse/urdf/testbot.urdf",
+    "microwave": "kineverse/urdf/microwave.urdf",
+}
+
+
+def names() -> list[str]:
+    """The names of the shipped packages (``package://`` names)."""
+    return sorted(p.name for p in ROOT.iterdir() if p.is_dir() and not p.name.startswith("_"))
+
+
+def path(name: str) -> FilePath:
+    """The folder of the shipped package ``name`` (e.g. ``"iai_kitchen"``)."""
+    folder = ROOT / name
+    if not name or "/" in name or name.startswith((".", "_")) or not folder.is_dir():
+        raise KineverseError(f"no shipped asset package {name!r}; there are: {', '.join(names())}")
+    return folder
+
+
+def urdf(name: str) -> FilePath:
+    """The URDF file of a shipped model: one of ``iai_kitchen``, ``fetch``, ``fetch_thesis``,
+    ``testbot``, ``microwave``."""
+    if name not in _URDFS:
+        raise KineverseError(f"no shipped model {name!r}; there are: {', '.join(sorted(_URDFS))}")
+    return ROOT / _URDFS[name]
