@@ -122,19 +122,21 @@ def run(
     integrator: Integrator | None = None,
     recorder: Recorder | None = None,
     tolerance: float = 1e-3,
+    parameters: Any = None,
 ) -> RunResult:
     """Solve and integrate until the soft goals are met within ``tolerance``, the
-    accumulated command falls below it, or ``iterations`` run out (the thesis' rule)."""
+    accumulated command falls below it, or ``iterations`` run out (the thesis' rule).
+    ``parameters`` go to the controller's :meth:`~QPController.solve` unchanged."""
     integrator = integrator or Integrator(controller.dt)
     current = dict(state)
     if recorder is not None:
         recorder.record(current)
     for i in range(1, iterations + 1):
-        command = controller.solve(current)
+        command = controller.solve(current, parameters=parameters)
         current = integrator.step(current, command)
         if recorder is not None:
             recorder.record(current)
-        if controller.violation(current) <= tolerance:
+        if controller.violation(current, parameters=parameters) <= tolerance:
             return RunResult(i, current, "goals met")
         if sum(abs(u) for u in command.values()) * controller.dt < tolerance:
             return RunResult(i, current, "no progress")

@@ -11,8 +11,10 @@ minimise uᵀW u + sᵀS s subject to box bounds on u and
   tightens its box;
 * soft constraints: the same rows plus their slack.
 
-Every matrix of one cycle comes from one compiled function of the state; the problem's
-shape is fixed, so DAQP warm-starts from the previous cycle.
+Every matrix of one cycle comes from one compiled function of the state and of the
+``parameters`` (symbols whose values change per cycle without being part of the state, e.g.
+observed poses or contact points); the problem's shape is fixed, so DAQP warm-starts from
+the previous cycle and new parameter values need no recompilation.
 """
 
 from __future__ import annotations
@@ -79,6 +81,10 @@ class QPController:
         dt: the time step Δt [s].
         solver: ``"daqp"`` (default), ``"proxsuite"`` or ``"osqp"``.
         backend: how the matrices are compiled (C by default, cached on disk).
+        parameters: symbols given per call as a vector (``parameters=`` of :meth:`solve`,
+            :meth:`matrices`, :meth:`violation`, ordered like this sequence) instead of
+            being read from the state; the compiled function takes the state symbols,
+            then these.
     """
 
     controlled: Sequence[ControlledValue]
@@ -87,6 +93,7 @@ class QPController:
     dt: float = 0.1
     solver: str = "daqp"
     backend: Literal["casadi", "c"] = "c"
+    parameters: Sequence[km.Symbol] = ()
     rows: list[str] = field(init=False)
     state_symbols: tuple[km.Symbol, ...] = field(init=False)
 
@@ -130,11 +137,15 @@ class QPController:
             if ordered
             else km.as_expr(np.zeros((0, 1))),
         }
+        self.parameters = tuple(self.parameters)
+        params = frozenset(self.parameters)
         used: set[km.Symbol] = set()
         for e in outputs.values():
             used |= km.free_symbols(e)
-        self.state_symbols = tuple(sorted(used, key=lambda s: s.name))
-        self._function = km.compile(outputs, self.state_symbols, backend=self.backend)
+        self.state_symbols = tuple(sorted(used - params, key=lambda s: s.name))
+        self._function = km.compile(
+            outputs, self.state_symbols + self.parameters, backend=self.backend
+        )
         # how far each position-level soft goal is from being met (for the stopping rule)
         gaps = []
         for sc in self.soft:
@@ -146,13 +157,16 @@ class QPController:
         goal_syms: set[km.Symbol] = set()
         for g in gaps:
             goal_syms |= km.free_symbols(g)
-        self._gap_args = tuple(sorted(goal_syms, key=lambda s: s.name))
-        self._gaps = km.compile(km.vstack(gaps), self._gap_args) if gaps else None
+        self._gap_args = tuple(sorted(goal_syms - params, key=lambda s: s.name))
+        self._gaps = (
+            km.compile(km.vstack(gaps), self._gap_args + self.parameters) if gaps else None
+        )
         self._H = np.diag(np.asarray(weights, dtype=float))
         self._n = n_u + n_s
         self._m = len(ordered)
         self._solver: Any = None
         self.last_slack = np.zeros(n_s)
+        self.last_matrices: dict[str, np.ndarray] = {}
 
     def _rows(
         self,
@@ -197,24 +211,44 @@ class QPController:
             )
         ]
 
-    def violation(self, state: Mapping[km.Symbol, float]) -> float:
+    def _arguments(
+        self, symbols: tuple[km.Symbol, ...], state: Mapping[km.Symbol, float], parameters: Any
+    ) -> np.ndarray:
+        values = [state.get(s, 0.0) for s in symbols]
+        if not self.parameters:
+            return np.array(values, dtype=float)
+        if parameters is None:
+            raise QPError(f"this QP has {len(self.parameters)} parameters: pass parameters=")
+        if isinstance(parameters, Mapping):
+            parameters = [parameters[s] for s in self.parameters]
+        p = np.asarray(parameters, dtype=float).ravel()
+        if p.shape != (len(self.parameters),):
+            raise QPError(f"expected {len(self.parameters)} parameter values, got {p.shape}")
+        return np.concatenate([np.array(values, dtype=float), p])
+
+    def violation(self, state: Mapping[km.Symbol, float], *, parameters: Any = None) -> float:
         """The largest amount by which a (position-level) soft goal is unmet at ``state``."""
         if self._gaps is None:
             return 0.0
-        gaps = self._gaps(np.array([state.get(s, 0.0) for s in self._gap_args]))
-        return float(np.max(gaps))
+        return float(np.max(self._gaps(self._arguments(self._gap_args, state, parameters))))
 
-    def matrices(self, state: Mapping[km.Symbol, float]) -> dict[str, np.ndarray]:
-        """The QP's matrices at ``state`` (missing symbols count as 0)."""
-        return self._function(np.array([state.get(s, 0.0) for s in self.state_symbols]))
+    def matrices(
+        self, state: Mapping[km.Symbol, float], *, parameters: Any = None
+    ) -> dict[str, np.ndarray]:
+        """The QP's matrices at ``state`` (missing symbols count as 0) and ``parameters``
+        (a vector ordered like :attr:`parameters`, or a mapping symbol → value)."""
+        return self._function(self._arguments(self.state_symbols, state, parameters))
 
-    def solve(self, state: Mapping[km.Symbol, float]) -> dict[km.Symbol, float]:
-        """The commanded velocities for ``state``.
+    def solve(
+        self, state: Mapping[km.Symbol, float], *, parameters: Any = None
+    ) -> dict[km.Symbol, float]:
+        """The commanded velocities for ``state`` (and ``parameters``, see :meth:`matrices`).
+        The matrices used stay in :attr:`last_matrices`.
 
         Raises:
             QPError: with the solver status and the names of rows whose bounds cross.
         """
-        m = self.matrices(state)
+        m = self.last_matrices = self.matrices(state, parameters=parameters)
         A = np.ascontiguousarray(m["A"].reshape(self._m, self._n))
         upper = np.concatenate([m["ub"].ravel(), m["uA"].ravel()])
         lower = np.concatenate([m["lb"].ravel(), m["lA"].ravel()])
