@@ -14,6 +14,7 @@ __all__ = [
     "HistoryError",
     "KineverseError",
     "LimitError",
+    "MissingExtraError",
     "OperationError",
     "PathError",
     "QPError",
@@ -103,6 +104,16 @@ class LimitError(KineverseError, ValueError):
         super().__init__(message)
         self.limit = limit
         self.value = value
+
+
+class MissingExtraError(KineverseError, ImportError):
+    """An optional dependency is not installed: ``extra`` is the pip extra that provides it,
+    ``modules`` the modules that are missing."""
+
+    def __init__(self, message: str, *, extra: str, modules: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.extra = extra
+        self.modules = modules
 
 
 class GeometryError(KineverseError, ValueError):

@@ -8,6 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from .. import __version__
+from .._extras import install_hint
 from ..errors import KineverseError
 from ._network import add_commands as add_network_commands
 from ._urdf import add_commands
@@ -24,7 +25,7 @@ def _run_demo(name: str, needs: tuple[str, ...], extras: str, **kwargs: object) 
     missing = _missing(needs)
     if missing:
         print(
-            f"kineverse demo {name} needs {', '.join(missing)}: pip install 'kineverse[{extras}]'",
+            f"kineverse demo {name} needs {', '.join(missing)}: {install_hint(extras)}",
             file=sys.stderr,
         )
         return 2

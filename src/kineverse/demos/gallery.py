@@ -18,6 +18,8 @@ import numpy as np
 
 from .. import assets
 from .. import math as km
+from .._extras import install_hint
+from ..errors import MissingExtraError
 from ..kinematics import (
     BallJoint,
     Connect,
@@ -120,6 +122,13 @@ def pr2() -> tuple[Model, dict, Callable[[], bool]]:
     import sysconfig
 
     root = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data"
+    if not root.is_dir():
+        raise MissingExtraError(
+            f"the gallery's PR2 needs example-robot-data, which is not installed: "
+            f"{install_hint('robots')}",
+            extra="robots",
+            modules=("example_robot_data",),
+        )
     m = Model()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .. import math as km
+from .._extras import install_hint
 from ..errors import GeometryError, KineverseError, UrdfError
 from ..model import Append, Change, Create, Model, Path, escape_part
 from ._connect import Connect
@@ -409,7 +410,7 @@ def read_urdf_text(source: str | os.PathLike[str]) -> tuple[str, FilePath | None
             from xacrodoc import XacroDoc
         except ImportError as exc:  # pragma: no cover - depends on the installation
             raise UrdfError(
-                "reading xacro files needs xacrodoc: pip install 'kineverse[urdf]'",
+                f"reading xacro files needs xacrodoc: {install_hint('urdf')}",
                 element="document",
             ) from exc
         try:

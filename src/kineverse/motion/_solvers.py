@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .._extras import install_hint
 from ..errors import QPError
 
 __all__ = ["SOLVERS", "make_solver"]
@@ -114,4 +115,5 @@ def make_solver(name: str) -> Any:
     try:
         return cls()
     except ImportError as exc:
-        raise QPError(f"the QP solver {name!r} is not installed: pip install {name}") from exc
+        extra = "motion" if name == "daqp" else "solvers"
+        raise QPError(f"the QP solver {name!r} is not installed: {install_hint(extra)}") from exc

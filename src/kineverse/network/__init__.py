@@ -1,6 +1,10 @@
 """The network layer: a model server and clients over Eclipse Zenoh (DESIGN §6).
 Needs the ``network`` extra (eclipse-zenoh). See docs/protocol.md."""
 
+from .._extras import require as _require
+
+_require("kineverse.network", "network", "zenoh")
+
 from ._client import ModelClient as ModelClient
 from ._client import OperationsClient as OperationsClient
 from ._client import ServerError as ServerError
