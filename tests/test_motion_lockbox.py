@@ -66,6 +66,23 @@ def test_position_goals_become_velocity_bounds_through_dt():
     assert result.reason == "no progress"
 
 
+def test_the_time_step_and_parameters_are_inputs_of_each_solve():
+    q, target = km.Position("dt/q"), km.Position("dt/target")  # target: a parameter
+    ctrl = QPController(
+        [ControlledValue(q.derivative(), -10.0, 10.0, weight=0.01)],
+        {"limit": Constraint(-1.0, 0.5, q)},
+        [SoftConstraint("reach", target, target, q, weight=1.0)],
+        dt=0.1,
+    )
+    qd = q.derivative()
+    assert ctrl.solve({q: 0.0, target: 2.0})[qd] == pytest.approx(5.0, rel=1e-6)
+    assert ctrl.solve({q: 0.0, target: 2.0}, dt=0.5)[qd] == pytest.approx(1.0, rel=1e-6)
+    assert ctrl.solve({q: 0.0, target: -0.2}, dt=0.5)[qd] == pytest.approx(-0.4, rel=2e-2)
+    assert ctrl.last_matrices["uA"].ravel()[0] == pytest.approx(1.0)  # (0.5 − 0)/0.5
+    with pytest.raises(QPError):
+        ctrl.solve({q: 0.0}, dt=0.0)
+
+
 def test_wheel_velocities_drive_through_augmented_gradients():
     from kineverse.kinematics import DiffDriveJoint
 

@@ -14,7 +14,8 @@ minimise uᵀW u + sᵀS s subject to box bounds on u and
 Every matrix of one cycle comes from one compiled function of the state and of the
 ``parameters`` (symbols whose values change per cycle without being part of the state, e.g.
 observed poses or contact points); the problem's shape is fixed, so DAQP warm-starts from
-the previous cycle and new parameter values need no recompilation.
+the previous cycle and new parameter values need no recompilation. Δt is an input of the
+compiled function too (``solve(state, dt=...)``): a closed loop may run at any period.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from ._solvers import make_solver
 __all__ = ["ControlledValue", "QPController", "SoftConstraint", "collect_problem"]
 
 _BIG = 1e9  # "unbounded" for the solver
+_DT = km.Position("kineverse/qp/dt")  # Δt, the compiled matrices' last input
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +80,7 @@ class QPController:
         controlled: the controlled values.
         constraints: hard constraints by name (e.g. ``model.constraints_affecting(...)``).
         soft: soft constraints (goals).
-        dt: the time step Δt [s].
+        dt: the default time step Δt [s] (``solve``/``matrices`` take another one).
         solver: ``"daqp"`` (default), ``"proxsuite"`` or ``"osqp"``.
         backend: how the matrices are compiled (C by default, cached on disk).
         parameters: symbols given per call as a vector (``parameters=`` of :meth:`solve`,
@@ -142,9 +144,9 @@ class QPController:
         used: set[km.Symbol] = set()
         for e in outputs.values():
             used |= km.free_symbols(e)
-        self.state_symbols = tuple(sorted(used - params, key=lambda s: s.name))
+        self.state_symbols = tuple(sorted(used - params - {_DT}, key=lambda s: s.name))
         self._function = km.compile(
-            outputs, self.state_symbols + self.parameters, backend=self.backend
+            outputs, (*self.state_symbols, *self.parameters, _DT), backend=self.backend
         )
         # how far each position-level soft goal is from being met (for the stopping rule)
         gaps = []
@@ -205,8 +207,8 @@ class QPController:
             _Row(
                 name,
                 [jac[0, j] for j in range(len(symbols))],
-                (km.as_expr(lower) - e) / self.dt,
-                (km.as_expr(upper) - e) / self.dt,
+                (km.as_expr(lower) - e) / _DT,
+                (km.as_expr(upper) - e) / _DT,
                 soft,
             )
         ]
@@ -233,22 +235,37 @@ class QPController:
         return float(np.max(self._gaps(self._arguments(self._gap_args, state, parameters))))
 
     def matrices(
-        self, state: Mapping[km.Symbol, float], *, parameters: Any = None
+        self,
+        state: Mapping[km.Symbol, float],
+        *,
+        parameters: Any = None,
+        dt: float | None = None,
     ) -> dict[str, np.ndarray]:
         """The QP's matrices at ``state`` (missing symbols count as 0) and ``parameters``
-        (a vector ordered like :attr:`parameters`, or a mapping symbol → value)."""
-        return self._function(self._arguments(self.state_symbols, state, parameters))
+        (a vector ordered like :attr:`parameters`, or a mapping symbol → value) for the
+        time step ``dt`` (default :attr:`dt`)."""
+        if dt is None:
+            dt = self.dt
+        elif not dt > 0:
+            raise QPError(f"the time step must be positive, not {dt}")
+        x = self._arguments(self.state_symbols, state, parameters)
+        return self._function(np.append(x, dt))
 
     def solve(
-        self, state: Mapping[km.Symbol, float], *, parameters: Any = None
+        self,
+        state: Mapping[km.Symbol, float],
+        *,
+        parameters: Any = None,
+        dt: float | None = None,
     ) -> dict[km.Symbol, float]:
-        """The commanded velocities for ``state`` (and ``parameters``, see :meth:`matrices`).
-        The matrices used stay in :attr:`last_matrices`.
+        """The commanded velocities for ``state`` (and ``parameters``, see :meth:`matrices`)
+        over the step ``dt`` (default :attr:`dt`). The matrices used stay in
+        :attr:`last_matrices`.
 
         Raises:
             QPError: with the solver status and the names of rows whose bounds cross.
         """
-        m = self.last_matrices = self.matrices(state, parameters=parameters)
+        m = self.last_matrices = self.matrices(state, parameters=parameters, dt=dt)
         A = np.ascontiguousarray(m["A"].reshape(self._m, self._n))
         upper = np.concatenate([m["ub"].ravel(), m["uA"].ravel()])
         lower = np.concatenate([m["lb"].ravel(), m["lA"].ravel()])
