@@ -158,11 +158,11 @@ def run_save(args: argparse.Namespace) -> int:
 
 
 def run_load(args: argparse.Namespace) -> int:
-    from ..model import Append, Model
+    from ..model import Append, Model, read_json
 
     try:
-        doc = json.loads(FilePath(args.file).read_text())
-    except (OSError, ValueError) as exc:
+        doc = read_json(FilePath(args.file).read_bytes())  # typed errors, also for nesting
+    except OSError as exc:
         raise KineverseError(f"cannot read {args.file}: {exc}") from None
     local = Model.load(doc)  # validates (types, sequence) before anything is sent
     with _Client(args) as client:

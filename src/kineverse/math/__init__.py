@@ -54,6 +54,10 @@ from ._logic import logic_and as logic_and
 from ._logic import logic_not as logic_not
 from ._logic import logic_or as logic_or
 from ._logic import lt as lt
+from ._serialize import MAX_DEPTH as MAX_DEPTH
+from ._serialize import MAX_ELEMENTS as MAX_ELEMENTS
+from ._serialize import MAX_INT as MAX_INT
+from ._serialize import MAX_NODES as MAX_NODES
 from ._serialize import from_json as from_json
 from ._serialize import gradient_from_json as gradient_from_json
 from ._serialize import to_json as to_json

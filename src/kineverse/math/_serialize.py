@@ -14,14 +14,36 @@ from typing import Any
 
 import casadi as ca
 
-from ..errors import SerializationError, SymbolError
+from ..errors import LimitError, SerializationError, SymbolError
 from ._expr import CustomNode, Expr, _make, as_expr
 from ._symbols import Symbol, symbol_from_name, symbol_from_sx
 
-__all__ = ["FORMAT", "VERSION", "from_json", "gradient_from_json", "to_json"]
+__all__ = [
+    "FORMAT",
+    "MAX_DEPTH",
+    "MAX_ELEMENTS",
+    "MAX_INT",
+    "MAX_NODES",
+    "VERSION",
+    "from_json",
+    "gradient_from_json",
+    "to_json",
+]
 
 FORMAT = "kineverse.expr"
 VERSION = 1
+
+# Limits of what reading a document may cost (docs/serialization.md, "Limits"): an input
+# beyond one raises LimitError naming it, before anything of its size is allocated.
+#: Entries of a node table.
+MAX_NODES = 5_000_000
+#: Cost of all matrices of a document: the sum of rows·columns + rows + columns (CasADi
+#: allocates per column even for an empty matrix, so a 0×N shape costs N).
+MAX_ELEMENTS = 10_000_000
+#: Nesting of a root, of decoded values, and of custom nodes inside custom nodes.
+MAX_DEPTH = 100
+#: Largest magnitude of an integer (64-bit signed), in constants and in model data.
+MAX_INT = 2**63 - 1
 
 _UNARY = (
     "neg exp log sqrt sq twice sin cos tan asin acos atan floor ceil fabs sign not erf "
@@ -42,11 +64,31 @@ def _const_out(value: float) -> Any:
     return value if math.isfinite(value) else str(value)
 
 
+def check_int(value: int, where: str) -> int:
+    """``value`` if its magnitude is at most :data:`MAX_INT`, else LimitError."""
+    if -MAX_INT - 1 <= value <= MAX_INT:
+        return value
+    raise LimitError(
+        f"{where}: integer of {value.bit_length()} bits exceeds MAX_INT (64-bit)",
+        limit="MAX_INT",
+        value=value.bit_length(),
+    )
+
+
+def check_depth(depth: int, where: str) -> None:
+    if depth > MAX_DEPTH:
+        raise LimitError(
+            f"{where}: nested deeper than MAX_DEPTH = {MAX_DEPTH}", limit="MAX_DEPTH", value=depth
+        )
+
+
 def _const_in(value: Any, where: str) -> float:
     if isinstance(value, str) and value in ("inf", "-inf", "nan"):
         return float(value)
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(check_int(value, where))
+    if isinstance(value, float):
+        return value
     raise SerializationError(f"{where}: constant must be a number or 'inf'/'-inf'/'nan'")
 
 
@@ -194,19 +236,22 @@ def from_json(doc: Mapping[str, Any]) -> Any:
     raw_nodes = _field(doc, "nodes", list, "document")
     raw_exprs = _field(doc, "exprs", list, "document")
     raw_customs = _field(doc, "customs", list, "document")
+    if len(raw_nodes) > MAX_NODES:
+        raise LimitError(
+            f"document: {len(raw_nodes)} nodes exceed MAX_NODES = {MAX_NODES}",
+            limit="MAX_NODES",
+            value=len(raw_nodes),
+        )
+    _check_shapes(raw_exprs)
     placeholders = [ca.SX.sym("_custom") for _ in raw_customs]
     sx_nodes = _read_nodes(raw_nodes, placeholders)
 
     shapes: list[tuple[int, int]] = []
     elements: list[int] = []
     n_nodes = len(sx_nodes)
-    for j, raw in enumerate(raw_exprs):
+    for j, raw in enumerate(raw_exprs):  # objects with valid shapes (_check_shapes)
         where = f"exprs[{j}]"
-        if not isinstance(raw, Mapping):
-            raise SerializationError(f"{where}: must be an object")
-        shape = _field(raw, "shape", list, where)
-        if len(shape) != 2 or not all(type(s) is int and s >= 0 for s in shape):
-            raise SerializationError(f"{where}: shape must be two non-negative integers")
+        shape = raw["shape"]
         data = _field(raw, "data", list, where)
         if len(data) != shape[0] * shape[1]:
             raise SerializationError(f"{where}: {len(data)} elements for shape {shape}")
@@ -229,7 +274,7 @@ def from_json(doc: Mapping[str, Any]) -> Any:
 
     key_of = {p.element_hash(): k for k, p in enumerate(placeholders)}
     built: dict[int, CustomNode] = {}
-    building: set[int] = set()
+    building: list[int] = []  # the custom nodes being built, outermost first
 
     def expr(j: int) -> Expr:
         sx = matrices[j]
@@ -245,7 +290,8 @@ def from_json(doc: Mapping[str, Any]) -> Any:
         where = f"customs[{k}]"
         if k in building:
             raise SerializationError(f"{where}: custom nodes refer to each other in a cycle")
-        building.add(k)
+        check_depth(len(building) + 1, where)
+        building.append(k)
         raw = raw_customs[k]
         if not isinstance(raw, Mapping):
             raise SerializationError(f"{where}: must be an object")
@@ -263,20 +309,47 @@ def from_json(doc: Mapping[str, Any]) -> Any:
             entries[sym] = expr(_index(item[1], len(matrices), where))
         node = CustomNode(value, base_expr, entries, placeholder=placeholders[k])
         built[k] = node
+        building.pop()
         return node
 
-    def tree(value: Any, where: str) -> Any:
+    def tree(value: Any, where: str, depth: int) -> Any:
+        if isinstance(value, (Mapping, list)):
+            check_depth(depth + 1, where)
         if isinstance(value, Mapping):
-            return {key: tree(sub, f"{where}.{key}") for key, sub in value.items()}
+            return {key: tree(sub, f"{where}.{key}", depth + 1) for key, sub in value.items()}
         if isinstance(value, list):
-            return [tree(sub, f"{where}[{i}]") for i, sub in enumerate(value)]
+            return [tree(sub, f"{where}[{i}]", depth + 1) for i, sub in enumerate(value)]
         return expr(_index(value, len(matrices), where))
 
     if "root" not in doc:
         raise SerializationError("document: missing field 'root'")
     for k in range(len(raw_customs)):  # validate every record, referenced or not
         custom(k)
-    return tree(doc["root"], "root")
+    return tree(doc["root"], "root", 0)
+
+
+def _check_shapes(raw_exprs: list) -> None:
+    """Reject malformed shapes and a total size beyond MAX_ELEMENTS before allocating."""
+    total = 0
+    for j, raw in enumerate(raw_exprs):
+        where = f"exprs[{j}]"
+        if not isinstance(raw, Mapping):
+            raise SerializationError(f"{where}: must be an object")
+        shape = _field(raw, "shape", list, where)
+        if len(shape) != 2 or not all(type(s) is int and s >= 0 for s in shape):
+            raise SerializationError(f"{where}: shape must be two non-negative integers")
+        rows, cols = shape
+        if rows > MAX_ELEMENTS or cols > MAX_ELEMENTS:  # keeps the product small
+            total = MAX_ELEMENTS + 1
+        else:
+            total += rows * cols + rows + cols
+        if total > MAX_ELEMENTS:
+            raise LimitError(
+                f"{where}: shape {shape} brings the matrices' size beyond "
+                f"MAX_ELEMENTS = {MAX_ELEMENTS}",
+                limit="MAX_ELEMENTS",
+                value=shape,
+            )
 
 
 def _read_nodes(raw_nodes: list, placeholders: list[ca.SX]) -> list[ca.SX]:

@@ -3,6 +3,7 @@ history (DESIGN §3). Depends on the math layer only."""
 
 from ._codec import Decoder as Decoder
 from ._codec import Encoder as Encoder
+from ._codec import read_json as read_json
 from ._constraint import Constraint as Constraint
 from ._events import Handle as Handle
 from ._events import OperationEvent as OperationEvent

@@ -42,13 +42,23 @@ class _Missing:
 MISSING: Any = _Missing()
 
 
+def _index(part: str, size: int) -> int | None:
+    """The list index that ``part`` names: canonical ASCII decimal ('0', '12', not '01',
+    '-1' or '²') below ``size``; None otherwise."""
+    if not (part.isascii() and part.isdigit()) or (part[0] == "0" and part != "0"):
+        return None
+    if len(part) > len(str(size)):
+        return None
+    index = int(part)
+    return index if index < size else None
+
+
 def _member(container: Any, part: str) -> Any:
     if isinstance(container, dict):
         return container.get(part, MISSING)
     if isinstance(container, (list, tuple)):
-        if part.isdigit() and int(part) < len(container):
-            return container[int(part)]
-        return MISSING
+        index = _index(part, len(container))
+        return MISSING if index is None else container[index]
     if dataclasses.is_dataclass(container) and not isinstance(container, type):
         if part in {f.name for f in dataclasses.fields(container)}:
             return getattr(container, part)
@@ -99,12 +109,16 @@ def _replace_member(container: Any, part: str, value: Any) -> Any:
             new[part] = value
         return new
     if isinstance(container, (list, tuple)):
-        if not (part.isdigit() and int(part) < len(container)):
-            raise LookupError(f"@: index {part} is out of range for a sequence of {len(container)}")
+        index = _index(part, len(container))
+        if index is None:
+            raise LookupError(
+                f"@: index {part[:40]!r} is out of range for a sequence of {len(container)} "
+                "(indices are 0, 1, ... in decimal)"
+            )
         if value is MISSING:
             raise LookupError("cannot remove item @ of a sequence; set the sequence")
         items = list(container)
-        items[int(part)] = value
+        items[index] = value
         return items if isinstance(container, list) else type(container)(items)
     if dataclasses.is_dataclass(container) and not isinstance(container, type):
         names = [f.name for f in dataclasses.fields(container)]
