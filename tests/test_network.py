@@ -32,6 +32,7 @@ from kineverse.network import (
     joint_state_message,
     open_session,
 )
+from kineverse.network._journal import Journal, Record
 
 
 def free_endpoint():
@@ -211,8 +212,10 @@ def test_the_client_notices_a_lost_server_and_resynchronises(net):
     # bounded wait, no timing assertion: network_bench measures how fast (server_loss_*)
     assert wait_for(lambda: not client.connected, timeout=2.0)
     # a batch the client never saw, accepted while it was away
-    with (tmp_path / "journal.jsonl").open("a") as f:
-        f.write(json.dumps(encode_changes([Append("b", Set("b", 2))], DEFAULT_REGISTRY)) + "\n")
+    journal = Journal(tmp_path / "journal.jsonl")
+    batch = encode_changes([Append("b", Set("b", 2))], DEFAULT_REGISTRY)
+    journal.append(Record(journal.next_seq, None, server.model.version + 1, ["b"], batch))
+    journal.close()
     reborn = ModelServer(ss, "test", journal=tmp_path / "journal.jsonl")
     try:
         assert wait_for(lambda: client.connected and client.data.get("b") == 2, timeout=5.0)

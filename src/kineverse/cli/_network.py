@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import logging
 import signal
 import sys
 import threading
@@ -45,7 +46,12 @@ def run_serve(args: argparse.Namespace) -> int:
     from ..network import ModelServer
 
     session = _session(args, serve=True)
-    server = ModelServer(session, args.world, journal=args.journal)
+    logging.basicConfig(level=logging.WARNING, format="kineverse: %(message)s")
+    try:
+        server = ModelServer(session, args.world, journal=args.journal, recover=args.recover)
+    except KineverseError:
+        session.close()
+        raise
     where = f"config {args.config}" if args.config else args.listen
     print(
         f"kineverse: serving world {args.world!r} on {where} (model version "
@@ -271,7 +277,16 @@ def add_commands(commands: Any) -> None:
     )
     _connection(serve, serve=True)
     serve.add_argument(
-        "--journal", default=None, metavar="FILE", help="append-only journal; replayed on start"
+        "--journal",
+        default=None,
+        metavar="FILE",
+        help="append-only, checksummed journal; replayed on start",
+    )
+    serve.add_argument(
+        "--recover",
+        action="store_true",
+        help="if the journal is corrupt, start from its last good line (logged; the rest "
+        "is kept in FILE.corrupt-<time>) instead of refusing to start",
     )
     serve.set_defaults(run=run_serve)
 
@@ -344,7 +359,7 @@ def add_commands(commands: Any) -> None:
         "publish-frames",
         help="publish the poses of the model's frames (robot_state_publisher)",
         description="Mirror the served model, take joint states from "
-        "kineverse/<world>/joint_states ({'v': 1, 'name': [...], 'position': [...]}) and "
+        "kineverse/<world>/joint_states ({'v': 2, 'name': [...], 'position': [...]}) and "
         "publish T_world_frame of every frame at a fixed rate; static frames once (and to "
         "late joiners on query). Stops on Ctrl-C or SIGTERM.",
     )

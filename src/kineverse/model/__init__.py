@@ -14,7 +14,9 @@ from ._history import Delete as Delete
 from ._history import InsertAfter as InsertAfter
 from ._history import InsertBefore as InsertBefore
 from ._history import Replace as Replace
+from ._model import Checkpoint as Checkpoint
 from ._model import Model as Model
+from ._model import save_sequence as save_sequence
 from ._operation import Input as Input
 from ._operation import Inputs as Inputs
 from ._operation import Operation as Operation

@@ -109,6 +109,22 @@ class Events:
         self._pending_symbols.update(symbols)
         self._pending_ops.extend(operations)
 
+    def saved(self) -> tuple[Any, ...]:
+        """The queue as it is now, for :meth:`restore`."""
+        return set(self._pending_paths), set(self._pending_symbols), list(self._pending_ops)
+
+    def restore(self, saved: tuple[Any, ...]) -> None:
+        paths, symbols, ops = saved
+        self._pending_paths, self._pending_symbols, self._pending_ops = (
+            set(paths),
+            set(symbols),
+            list(ops),
+        )
+
+    @property
+    def pending_paths(self) -> frozenset[Path]:
+        return frozenset(self._pending_paths)
+
     @property
     def pending(self) -> bool:
         return bool(self._pending_paths or self._pending_symbols or self._pending_ops)

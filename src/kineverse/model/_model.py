@@ -27,11 +27,21 @@ from ._path import Path, PathLike
 from ._registry import DEFAULT_REGISTRY, Registry
 from ._tree import MISSING, get, iter_paths, lookup
 
-__all__ = ["MODEL_FORMAT", "SNAPSHOT_FORMAT", "Model"]
+__all__ = ["MODEL_FORMAT", "SNAPSHOT_FORMAT", "Checkpoint", "Model", "save_sequence"]
 
 MODEL_FORMAT = "kineverse.model"
 SNAPSHOT_FORMAT = "kineverse.snapshot"
 _VERSION = 1
+
+
+class Checkpoint:
+    """What :meth:`Model.rollback` restores: the history, the version and the queued
+    events of the moment :meth:`Model.checkpoint` was called."""
+
+    __slots__ = ("events", "history", "version")
+
+    def __init__(self, history: dict[str, Any], version: int, events: tuple[Any, ...]):
+        self.history, self.version, self.events = history, version, events
 
 
 class Model:
@@ -71,6 +81,29 @@ class Model:
         touched = self._update_constraints(old_state, changed)
         self._events.queue(changed, touched, op_events)
         return self._history.stats
+
+    def checkpoint(self) -> Checkpoint:
+        """A point to :meth:`rollback` to: accepted changes after it can be undone (a
+        server applies a batch, then encodes and journals it, and undoes it if that fails).
+        Cheap: the history's states are persistent and a change replaces, never mutates,
+        the history's fields."""
+        return Checkpoint(dict(vars(self._history)), self.version, self._events.saved())
+
+    def rollback(self, checkpoint: Checkpoint) -> None:
+        """Undo every change since ``checkpoint`` (data, sequence, constraints, version,
+        queued events): the model is exactly as it was then."""
+        changed = self._events.pending_paths  # every path changed since (and some before)
+        state = self._history.state
+        vars(self._history).clear()
+        vars(self._history).update(checkpoint.history)
+        self._update_constraints(state, set(changed))
+        self.version = checkpoint.version
+        self._events.restore(checkpoint.events)
+
+    @property
+    def pending_paths(self) -> frozenset[Path]:
+        """The paths changed since the last :meth:`dispatch_events`."""
+        return self._events.pending_paths
 
     def append(self, tag: str, op: Operation) -> ChangeStats:
         return self.change([Append(tag, op)])
@@ -209,25 +242,7 @@ class Model:
 
     def save(self, *, paths: Iterable[PathLike] | None = None) -> dict[str, Any]:
         """The operation sequence (or only what ``paths`` depend on) as a JSON-ready dict."""
-        sequence = self._history.sequence
-        if paths is not None:
-            keep = set(self.dependencies(paths))
-            sequence = [(t, op) for t, op in sequence if t in keep]
-        enc = Encoder(self.registry)
-        ops = [
-            {
-                "tag": tag,
-                "type": self.registry.name_of_operation(type(op)),
-                "params": {k: enc.encode(v, f"{tag}/{k}") for k, v in op.params().items()},
-            }
-            for tag, op in sequence
-        ]
-        return {
-            "format": MODEL_FORMAT,
-            "version": _VERSION,
-            "operations": ops,
-            "exprs": enc.expr_table(),
-        }
+        return save_sequence(self._history.sequence, self.registry, paths=paths)
 
     @classmethod
     def load(cls, doc: Mapping[str, Any], *, registry: Registry = DEFAULT_REGISTRY) -> Model:
@@ -293,6 +308,33 @@ class Model:
         model = Model(registry=self.registry)
         model.change([Append(t, op) for t, op in self._history.sequence])
         return model
+
+
+def save_sequence(
+    sequence: list[tuple[str, Operation]],
+    registry: Registry,
+    *,
+    paths: Iterable[PathLike] | None = None,
+) -> dict[str, Any]:
+    """A ``kineverse.model`` document of ``sequence`` (or of what ``paths`` depend on)."""
+    if paths is not None:
+        keep = set(dependencies(sequence, [Path(p) for p in paths]))
+        sequence = [(t, op) for t, op in sequence if t in keep]
+    enc = Encoder(registry)
+    ops = [
+        {
+            "tag": tag,
+            "type": registry.name_of_operation(type(op)),
+            "params": {k: enc.encode(v, f"{tag}/{k}") for k, v in op.params().items()},
+        }
+        for tag, op in sequence
+    ]
+    return {
+        "format": MODEL_FORMAT,
+        "version": _VERSION,
+        "operations": ops,
+        "exprs": enc.expr_table(),
+    }
 
 
 def _check_header(doc: Any, fmt: str) -> None:

@@ -5,6 +5,7 @@ from .._extras import require as _require
 
 _require("kineverse.network", "network", "zenoh")
 
+from ._client import ConflictError as ConflictError
 from ._client import ModelClient as ModelClient
 from ._client import OperationsClient as OperationsClient
 from ._client import ServerError as ServerError
@@ -13,6 +14,8 @@ from ._frames import FramePublisher as FramePublisher
 from ._frames import joint_state_message as joint_state_message
 from ._frames import matrices_from_poses as matrices_from_poses
 from ._frames import poses_from_matrices as poses_from_matrices
+from ._journal import JournalError as JournalError
+from ._limits import Limits as Limits
 from ._protocol import PROTOCOL_VERSION as PROTOCOL_VERSION
 from ._protocol import Keys as Keys
 from ._protocol import ProtocolError as ProtocolError

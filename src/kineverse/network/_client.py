@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+import uuid
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -34,9 +35,21 @@ from ..model import (
 )
 from ..model._constraint import ConstraintIndex, find_constraints
 from ..model._tree import MISSING, lookup
-from ._protocol import PROTOCOL_VERSION, Keys, decode_changes, decode_value, encode_changes, parse
+from ._protocol import (
+    PROTOCOL_VERSION,
+    Keys,
+    decode_changes,
+    decode_value,
+    encode_changes,
+    loads,
+    parse,
+)
 
-__all__ = ["ModelClient", "OperationsClient", "ServerError"]
+__all__ = ["ConflictError", "ModelClient", "OperationsClient", "ServerError"]
+
+#: The largest answer reassembled from parts (a malicious server cannot make a client
+#: hold more).
+MAX_ANSWER_CHARS = 1 << 30
 
 
 class ServerError(KineverseError):
@@ -46,6 +59,42 @@ class ServerError(KineverseError):
     def __init__(self, kind: str, message: str, tag: str | None = None) -> None:
         super().__init__(f"server: {kind}: {message}")
         self.kind, self.tag = kind, tag
+
+
+class ConflictError(ServerError):
+    """The server rejected a batch computed at an older version (``expected_version``):
+    read again and resubmit."""
+
+
+def _raise(error: Any) -> None:
+    err = error if isinstance(error, dict) else {}
+    kind = str(err.get("type"))
+    cls = ConflictError if kind == "ConflictError" else ServerError
+    raise cls(kind, str(err.get("message")), err.get("tag"))
+
+
+def _answer(replies: list[Any]) -> dict[str, Any] | None:
+    """The answer among a query's replies: one message, or one reassembled from the
+    ``part``/``parts``/``chunk`` replies of a large one."""
+    docs = [parse(r.ok.payload.to_bytes()) for r in replies if r.ok is not None]
+    if not docs:
+        return None
+    first = docs[0]
+    if not first.get("ok") or "parts" not in first:
+        return first
+    count = first["parts"]
+    chunks = {d.get("part"): d.get("chunk") for d in docs if d.get("version") == first["version"]}
+    if type(count) is not int or set(chunks) != set(range(count)):
+        raise KineverseError(f"an answer in {count} parts came incomplete ({len(chunks)} parts)")
+    if not all(isinstance(c, str) for c in chunks.values()):
+        raise KineverseError("an answer part has no 'chunk' text")
+    text = "".join(str(chunks[i]) for i in range(count))
+    if len(text) > MAX_ANSWER_CHARS:
+        raise KineverseError(f"an answer of {len(text)} characters exceeds {MAX_ANSWER_CHARS}")
+    doc = loads(text)
+    if not isinstance(doc, dict):
+        raise KineverseError("a reassembled answer is not a JSON object")
+    return doc
 
 
 class _Peer:
@@ -64,8 +113,12 @@ class _Peer:
         self._staged: list[Change] = []
         self._subscribers: list[Any] = []
         # messages held back while a snapshot or history is on its way (None: none is)
-        self._pending: list[dict] | None = []
+        self._pending: list[tuple[str | None, dict]] | None = []
         self._applied = threading.Condition(self._lock)
+        #: The Zenoh id of the server this mirror synced with; updates from any other
+        #: source are ignored (counted in :attr:`rejected`).
+        self.server: str | None = None
+        self.rejected = 0
 
     def _start(self) -> None:
         self.resync()
@@ -81,17 +134,41 @@ class _Peer:
         raise NotImplementedError
 
     def _receive(self, sample: Any) -> None:
-        """A published message: held back while a snapshot is on its way, else applied."""
+        """A published message: held back while a snapshot is on its way, else applied
+        if it comes from the server this mirror synced with."""
         try:
             doc = parse(sample.payload.to_bytes())
-            int(doc["version"])
+            if type(doc["version"]) is not int:
+                return
         except Exception:
             return  # not ours or malformed: ignore, the server's snapshot stays the truth
+        info = sample.source_info
+        source = str(info.source_id.zid) if info is not None else None
         with self._lock:
             if self._pending is not None:
-                self._pending.append(doc)
+                self._pending.append((source, doc))
+                return
+            if source is None or source != self.server:
+                self.rejected += 1
+                return
+            if doc.get("resync"):  # too large to publish: take a snapshot (in parts)
+                self._pending = []
+                self._background_resync()
                 return
             self._apply(doc)
+
+    def _adopt_pending(self, server: str | None) -> list[dict]:
+        """Take the messages held back during a resync: those of ``server``, in order."""
+        pending, self._pending = self._pending or [], None
+        mine = [d for source, d in pending if source is not None and source == server]
+        self.rejected += len(pending) - len(mine)
+        if any(d.get("resync") for d in mine):
+            resync_after = max(d["version"] for d in mine if d.get("resync"))
+            if resync_after > self.version:
+                self._pending = []
+                self._background_resync()
+                return []
+        return sorted((d for d in mine if not d.get("resync")), key=lambda d: d["version"])
 
     def _on_liveliness(self, sample: Any) -> None:
         import zenoh
@@ -113,32 +190,38 @@ class _Peer:
         threading.Thread(target=self._reconnect, daemon=True).start()
 
     def query(self, key: str, doc: dict[str, Any]) -> dict[str, Any]:
-        """Ask the server; retried until ``timeout`` (its queryables may still be on their
-        way to this session, e.g. right after it started).
+        """Ask the server; retried until ``timeout``: while no queryable answers (e.g.
+        right after it started), and, for a change request (which carries an ``id`` the
+        server answers retries of with the original result), after a reply timed out.
 
         Raises:
-            ServerError: the server answered with an error.
+            ServerError: the server answered with an error (ConflictError: stale).
             KineverseError: no server answered in time.
         """
-        payload = json.dumps({"v": PROTOCOL_VERSION, **doc})
+        answer, _ = self._query(key, doc)
+        return answer
+
+    def _query(self, key: str, doc: dict[str, Any]) -> tuple[dict[str, Any], str | None]:
+        """The answer and the Zenoh id of the server that gave it."""
+        payload = json.dumps({"v": PROTOCOL_VERSION, **doc}, allow_nan=False)
         deadline = time.monotonic() + self.timeout
+        retry_taken = "id" in doc
+        taken = False
         while True:
             remaining = max(0.05, deadline - time.monotonic())
             asked = time.monotonic()
-            for r in self.session.get(key, payload=payload, timeout=remaining):
-                if r.ok is not None:
-                    answer = parse(r.ok.payload.to_bytes())
-                    if not answer.get("ok"):
-                        err = answer.get("error", {})
-                        raise ServerError(
-                            str(err.get("type")), str(err.get("message")), err.get("tag")
-                        )
-                    return answer
+            replies = list(self.session.get(key, payload=payload, timeout=remaining))
+            answer = _answer(replies)
+            if answer is not None:
+                if not answer.get("ok"):
+                    _raise(answer.get("error"))
+                rid = next((r.replier_id for r in replies if r.ok is not None), None)
+                return answer, str(rid.zid) if rid is not None else None
             # no queryable yet returns at once: retry. A server that took the query and
-            # did not answer in time is not asked again (a change might be applied twice).
+            # did not answer in time is asked again only with the same request id.
             now = time.monotonic()
-            taken = now - asked >= 0.5 * remaining
-            if now >= deadline or taken:
+            taken = taken or now - asked >= 0.5 * remaining
+            if now >= deadline or (taken and not retry_taken):
                 raise KineverseError(
                     f"a server took {key} but did not answer within {self.timeout} s (a "
                     "change may still have been applied; raise timeout= / --timeout)"
@@ -164,15 +247,38 @@ class _Peer:
             )
 
     # -- submitting ---------------------------------------------------------------------------
-    def submit(self, changes: Iterable[Change], *, wait: bool = True) -> int:
+    def submit(
+        self,
+        changes: Iterable[Change],
+        *,
+        wait: bool = True,
+        expected_version: int | None = None,
+        expected_paths: Iterable[PathLike] | None = None,
+        request_id: str | None = None,
+    ) -> int:
         """Send a batch to the server, which decides its place in the order, applies it
         atomically and journals it. Returns the model version it produced; with ``wait``
         the mirror reflects it when this returns.
 
+        The request carries an id (``request_id``, a fresh UUID if None): retried after
+        a timeout, it is answered with the original result, never applied twice.
+        ``expected_version``: the version the batch was computed at — it is rejected if
+        the model moved on since (if ``expected_paths`` are given: if any of them, or
+        what is above or below them, changed after it).
+
         Raises:
+            ConflictError: the batch is stale (nothing changed); read again, resubmit.
             ServerError: the batch was rejected (nothing changed); ``tag`` names the call.
         """
-        reply = self.query(self.keys.change, encode_changes(list(changes), self.registry))
+        doc = encode_changes(list(changes), self.registry)
+        doc["id"] = request_id or uuid.uuid4().hex
+        if expected_version is not None:
+            doc["expect"] = {"version": expected_version}
+            if expected_paths is not None:
+                doc["expect"]["paths"] = [str(Path(p)) for p in expected_paths]
+        elif expected_paths is not None:
+            raise KineverseError("expected_paths needs the expected_version they are from")
+        reply = self.query(self.keys.change, doc)
         if wait:
             self._wait_reflected(reply)
         return int(reply["version"])
@@ -250,7 +356,7 @@ class ModelClient(_Peer):
         """Take a fresh snapshot, then the updates after it."""
         with self._lock:
             self._pending = []
-        reply = self.query(self.keys.snapshot, {"root": str(self.root)})
+        reply, server = self._query(self.keys.snapshot, {"root": str(self.root)})
         snap = reply.get("snapshot")
         data = Model.read_snapshot(snap, registry=self.registry) if snap else None
         with self._lock:
@@ -260,9 +366,9 @@ class ModelClient(_Peer):
             self._constraints = None
             if self._constraint_callbacks:
                 self._index()  # callbacks need to know which constraints an update touches
-            pending, self._pending = self._pending or [], None
+            self.server = server
             self._notice(self._snapshot_version, exact=True)
-            for doc in sorted(pending, key=lambda d: d["version"]):
+            for doc in self._adopt_pending(server):
                 self._apply(doc)
 
     def _apply(self, doc: dict) -> None:
@@ -289,7 +395,7 @@ class ModelClient(_Peer):
         try:
             self._data = _set(self._data, path, value)
         except KineverseError:  # its parent is not in the mirror: something was missed
-            self._pending = [doc]
+            self._pending = [(self.server, doc)]
             self._background_resync()
             return
         if index is not None:
@@ -411,13 +517,13 @@ class OperationsClient(_Peer):
                 if self._pending is None:
                     self._pending = []  # messages from now on wait for the history
             request = {} if self.paths is None else {"paths": self.paths}
-            reply = self.query(self.keys.history, request)
+            reply, server = self._query(self.keys.history, request)
             fresh = Model.load(reply["model"], registry=self.registry)
             with self._lock:
                 self._adopt(fresh.operations)
+                self.server = server
                 self._notice(int(reply["version"]), exact=True)
-                pending, self._pending = self._pending or [], None
-                for doc in sorted(pending, key=lambda d: d["version"]):
+                for doc in self._adopt_pending(server):
                     self._apply(doc)
 
     def _adopt(self, sequence: list[tuple[str, Any]]) -> None:
@@ -456,7 +562,7 @@ class OperationsClient(_Peer):
         if self._pending is None:
             self._pending = []
             self._background_resync()
-        self._pending.append(doc)
+        self._pending.append((self.server, doc))
 
     @property
     def operations(self) -> list[tuple[str, Any]]:

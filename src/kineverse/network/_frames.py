@@ -86,7 +86,7 @@ def matrices_from_poses(P: np.ndarray) -> np.ndarray:
 
 
 def joint_state_message(values: Mapping[Any, float]) -> str:
-    """A joint-state message ``{"v": 1, "name": [...], "position": [...]}`` from
+    """A joint-state message ``{"v": 2, "name": [...], "position": [...]}`` from
     {joint path, DoF symbol or joint name: position}."""
     names = [k.name if isinstance(k, km.Symbol) else str(k) for k in values]
     return json.dumps(

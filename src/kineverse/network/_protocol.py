@@ -1,4 +1,4 @@
-"""The wire protocol (version 1): key space and JSON messages. See ``docs/protocol.md``."""
+"""The wire protocol (version 2): key space and JSON messages. See ``docs/protocol.md``."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
-from ..errors import KineverseError, SerializationError
+from ..errors import KineverseError, LimitError, SerializationError
 from ..model import (
     Append,
     Change,
@@ -21,25 +21,55 @@ from ..model import (
 )
 
 __all__ = [
+    "CHANGE_KEYS",
+    "MAX_INT",
     "MAX_MESSAGE_BYTES",
     "PROTOCOL_VERSION",
     "Keys",
     "ProtocolError",
+    "StaleError",
     "decode_changes",
     "decode_value",
     "encode_changes",
     "encode_value",
     "field",
+    "loads",
     "parse",
+    "request_id",
     "strings",
 ]
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAX_MESSAGE_BYTES = 16 * 1024 * 1024
+#: Integers in messages are 64-bit signed: a bigger one is answered with a LimitError.
+MAX_INT = 2**63 - 1
+#: The top-level keys of a change request.
+CHANGE_KEYS = frozenset({"v", "id", "expect", "changes", "exprs"})
 
 
 class ProtocolError(SerializationError):
     """A message is oversized, not JSON, of another version or violates the schema."""
+
+
+class StaleError(KineverseError):
+    """A change computed at an older version was rejected (``expect``): ``version`` is
+    the model's version now, ``path`` the path that changed since (if one was named).
+    Replied as a ``ConflictError`` (what clients raise)."""
+
+    kind = "ConflictError"
+
+    def __init__(self, message: str, *, version: int, path: str | None = None) -> None:
+        super().__init__(message)
+        self.version, self.path = version, path
+
+
+def request_id(doc: Mapping[str, Any]) -> str | None:
+    """A change request's client-chosen ``id`` (a retried id is answered with the
+    original result)."""
+    rid = doc.get("id")
+    if rid is not None and (not isinstance(rid, str) or not 0 < len(rid) <= 128):
+        raise ProtocolError("'id' must be a string of 1 to 128 characters")
+    return rid
 
 
 class Keys:
@@ -111,18 +141,67 @@ def decode_value(doc: Any, registry: Registry) -> Any:
     return Decoder(registry, doc.get("exprs")).decode(doc.get("data"), "data")
 
 
-def parse(payload: bytes | str) -> dict[str, Any]:
-    """A message as a dict, checked for size, JSON and version."""
+def _reject_constant(name: str) -> Any:
+    raise ProtocolError(f"{name} is not JSON (numbers must be finite)")
+
+
+def _int(text: str) -> int:
+    if len(text) > 20 or abs(value := int(text)) > MAX_INT:
+        raise LimitError(
+            f"integer {text[:24]}{'...' if len(text) > 24 else ''} exceeds 64 bits",
+            limit="message_integer",
+            value=len(text),
+        )
+    return value
+
+
+def _float(text: str) -> float:
+    value = float(text)
+    if value in (float("inf"), float("-inf")):
+        raise ProtocolError(f"number {text[:24]} overflows a float")
+    return value
+
+
+def loads(payload: bytes | str) -> Any:
+    """Strict JSON: no NaN/Infinity, integers within 64 bits, finite floats."""
+    return json.loads(payload, parse_constant=_reject_constant, parse_int=_int, parse_float=_float)
+
+
+def parse(payload: bytes | str, keys: frozenset[str] | None = None) -> dict[str, Any]:
+    """A message as a dict, checked for size, strict JSON, version and (if ``keys`` is
+    given) its top-level keys.
+
+    Raises:
+        ProtocolError: naming what is wrong; an older client's version is named as such.
+        LimitError: the message or one of its numbers is too large.
+    """
     if len(payload) > MAX_MESSAGE_BYTES:
-        raise ProtocolError(f"message of {len(payload)} bytes exceeds {MAX_MESSAGE_BYTES}")
+        raise LimitError(
+            f"message of {len(payload)} bytes exceeds {MAX_MESSAGE_BYTES}",
+            limit="message_bytes",
+            value=len(payload),
+        )
     try:
-        doc = json.loads(payload)
-    except (ValueError, UnicodeDecodeError) as exc:
+        doc = loads(payload)
+    except (ValueError, UnicodeDecodeError, RecursionError) as exc:
+        if isinstance(exc, KineverseError):
+            raise
         raise ProtocolError(f"message is not JSON: {exc}") from None
     if not isinstance(doc, dict):
         raise ProtocolError("a message must be a JSON object")
-    if doc.get("v") != PROTOCOL_VERSION:
-        raise ProtocolError(f"protocol version {doc.get('v')!r} is not {PROTOCOL_VERSION}")
+    v = doc.get("v")
+    if type(v) is not int or v != PROTOCOL_VERSION:
+        if type(v) is int and v < PROTOCOL_VERSION:
+            raise ProtocolError(
+                f"protocol version {v} is too old: this server speaks version "
+                f"{PROTOCOL_VERSION} (docs/protocol.md); update the client"
+            )
+        raise ProtocolError(f"protocol version {v!r} is not {PROTOCOL_VERSION}")
+    if keys is not None and not keys.issuperset(doc):
+        unknown = sorted(set(doc) - keys)
+        raise ProtocolError(
+            f"unknown keys {unknown} (a request may have {', '.join(sorted(keys))})"
+        )
     return doc
 
 
@@ -136,7 +215,7 @@ _KINDS = {
 
 
 def encode_changes(changes: list[Change], registry: Registry) -> dict[str, Any]:
-    """A change request: ``{"v": 1, "changes": [...], "exprs": table}``."""
+    """A change request: ``{"v": 2, "changes": [...], "exprs": table}``."""
     enc = Encoder(registry)
     out = []
     for c in changes:
@@ -153,11 +232,28 @@ def encode_changes(changes: list[Change], registry: Registry) -> dict[str, Any]:
     return {"v": PROTOCOL_VERSION, "changes": out, "exprs": enc.expr_table()}
 
 
-def decode_changes(doc: Mapping[str, Any], registry: Registry) -> list[Change]:
-    """The changes of a request; only registered operation types are constructed."""
+_ITEM_KEYS = {"kind", "tag", "ref", "op"}
+
+
+def decode_changes(
+    doc: Mapping[str, Any], registry: Registry, *, max_changes: int | None = None
+) -> list[Change]:
+    """The changes of a request; only registered operation types are constructed.
+
+    Raises:
+        ProtocolError: naming the change at fault.
+        LimitError: more than ``max_changes`` changes.
+    """
     raw = doc.get("changes")
     if not isinstance(raw, list):
         raise ProtocolError("'changes' must be a list")
+    if max_changes is not None and len(raw) > max_changes:
+        raise LimitError(
+            f"a batch of {len(raw)} changes exceeds the limit of {max_changes} "
+            "(batch_changes); split it",
+            limit="batch_changes",
+            value=len(raw),
+        )
     try:
         dec = Decoder(registry, doc.get("exprs"))
     except SerializationError as exc:
@@ -167,16 +263,23 @@ def decode_changes(doc: Mapping[str, Any], registry: Registry) -> list[Change]:
         where = f"changes[{i}]"
         if not isinstance(item, dict) or item.get("kind") not in _KINDS:
             raise ProtocolError(f"{where}: 'kind' must be one of {', '.join(_KINDS)}")
+        if not _ITEM_KEYS.issuperset(item):
+            raise ProtocolError(f"{where}: unknown keys {sorted(set(item) - _ITEM_KEYS)}")
         tag = item.get("tag")
         if not isinstance(tag, str) or not tag:
             raise ProtocolError(f"{where}: 'tag' must be a non-empty string")
         kind = item["kind"]
+        if "ref" in item and kind not in ("insert_before", "insert_after"):
+            raise ProtocolError(f"{where}: 'ref' belongs to insert_before/insert_after only")
         if kind == "remove":
+            if "op" in item:
+                raise ProtocolError(f"{where}: a remove has no 'op'")
             changes.append(Delete(tag))
             continue
         op_doc = item.get("op")
         if not (
             isinstance(op_doc, dict)
+            and set(op_doc) == {"type", "params"}
             and isinstance(op_doc.get("type"), str)
             and isinstance(op_doc.get("params"), dict)
         ):
@@ -185,6 +288,8 @@ def decode_changes(doc: Mapping[str, Any], registry: Registry) -> list[Change]:
             cls = registry.get_operation(op_doc["type"])
             params = {k: dec.decode(v, f"{where}/{k}") for k, v in op_doc["params"].items()}
             op = cls(**params)
+        except LimitError:
+            raise
         except SerializationError as exc:
             raise ProtocolError(f"{where}: {exc}") from None
         except Exception as exc:

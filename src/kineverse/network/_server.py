@@ -1,61 +1,76 @@
 """The model server: holds the model, applies change batches atomically, journals them
-before acknowledging, publishes the data and operation changes and answers queries."""
+before acknowledging, publishes the data and operation changes and answers queries.
+
+A batch goes through: parse and validate → decode (only registered types) → retried id?
+answer the original result → stale (``expect``)? reject → apply on the model → encode
+every message it causes (updates, operations) → journal (fsync) → commit: events,
+publish, reply. A failure before the commit rolls the model back completely, so an error
+reply always means nothing changed.
+"""
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import threading
-import warnings
-from collections.abc import Callable
-from pathlib import Path as FilePath
+import time
+from collections import OrderedDict
 from typing import Any
 
 import zenoh
 
-from .. import math as km
-from ..errors import KineverseError
+from ..errors import KineverseError, LimitError
 from ..model import DEFAULT_REGISTRY, Model, Path, Registry
+from ._journal import Journal, JournalError, Record
+from ._limits import Limits
 from ._protocol import (
+    CHANGE_KEYS,
+    MAX_MESSAGE_BYTES,
     PROTOCOL_VERSION,
     Keys,
     ProtocolError,
+    StaleError,
     decode_changes,
-    encode_value,
-    field,
+    encode_changes,
     parse,
-    strings,
+    request_id,
 )
+from ._versions import PathVersions
+from ._view import READ_KEYS, View
 
 __all__ = ["ModelServer"]
 
+log = logging.getLogger("kineverse.network")
 _BLOCK = zenoh.CongestionControl.BLOCK
 
 
 def _error(exc: BaseException) -> str:
-    return json.dumps(
-        {
-            "v": PROTOCOL_VERSION,
-            "ok": False,
-            "error": {
-                "type": type(exc).__name__,
-                "message": str(exc),
-                "tag": getattr(exc, "tag", None),
-            },
-        }
-    )
+    kind = exc.kind if isinstance(exc, StaleError) else type(exc).__name__
+    error = {"type": kind, "message": str(exc), "tag": getattr(exc, "tag", None)}
+    if isinstance(exc, LimitError):
+        error["limit"] = exc.limit
+    return json.dumps({"v": PROTOCOL_VERSION, "ok": False, "error": error})
 
 
 def _payload(query: Any) -> bytes:
     return query.payload.to_bytes() if query.payload is not None else b""
 
 
+def _dumps(doc: dict[str, Any]) -> str:
+    try:
+        return json.dumps(doc, allow_nan=False, separators=(",", ":"))
+    except ValueError as exc:  # NaN or infinity in a value: not JSON, clients reject it
+        raise ProtocolError(f"a value the batch produces cannot be sent: {exc}") from None
+
+
 class ModelServer:
     """Serves a model under ``kineverse/<world>`` on a Zenoh ``session``.
 
-    Every accepted batch is appended to ``journal`` (JSON lines, fsync'd) before the
-    reply; on start the journal is replayed. Rejected batches change nothing and are
-    answered with a typed error; the server keeps serving.
+    Every accepted batch is appended to ``journal`` (checksummed JSON lines, fsync'd)
+    before the reply; on start the journal is replayed (``recover=True``: from its last
+    good line if it is corrupt). Rejected batches change nothing and are answered with a
+    typed error; the server keeps serving. ``limits`` bounds what a request may cost.
     """
 
     def __init__(
@@ -64,88 +79,167 @@ class ModelServer:
         world: str = "default",
         *,
         journal: str | os.PathLike[str] | None = None,
+        recover: bool = False,
         registry: Registry = DEFAULT_REGISTRY,
+        limits: Limits | None = None,
     ) -> None:
         self.session = session
         self.keys = Keys(world)
         self.registry = registry
+        self.limits = limits or Limits()
         self.model = Model(registry=registry)
-        self._lock = threading.Lock()
-        self._journal = FilePath(journal) if journal is not None else None
-        self._changed: set[Path] = set()
-        self._answers: dict[tuple[int, str, str], str] = {}
-        self.model.on_path("", lambda paths: self._changed.update(paths))
-        if self._journal is not None and self._journal.exists():
-            self._replay()
+        self._lock = threading.Lock()  # writers only; readers use the committed view
+        self._results: OrderedDict[str, str] = OrderedDict()  # request id -> reply
+        self._versions = PathVersions()
+        self._journal = Journal(journal, recover=recover) if journal is not None else None
+        if self._journal is not None:
+            self._replay(self._journal)
         self.model.dispatch_events()
-        self._changed.clear()
-        reads: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
-            self.keys.snapshot: self._snapshot,
-            self.keys.paths: self._paths,
-            self.keys.constraints: self._constraints,
-            self.keys.history: self._history,
-        }
+        self._view = self._commit_view()
+        self._ops = session.declare_publisher(self.keys.ops, congestion_control=_BLOCK)
+        self._sn = 0
         self._queryables = [session.declare_queryable(self.keys.change, self._on_change)]
         self._queryables += [
-            session.declare_queryable(key, self._reader(key, answer))
-            for key, answer in reads.items()
+            session.declare_queryable(getattr(self.keys, name), self._reader(name))
+            for name in READ_KEYS
         ]
-        self._ops = session.declare_publisher(self.keys.ops, congestion_control=_BLOCK)
         self._token = session.liveliness().declare_token(self.keys.alive)
 
-    def _replay(self) -> None:
-        assert self._journal is not None
-        lines = self._journal.read_text().splitlines()
-        for number, line in enumerate(lines, start=1):
-            if not line.strip():
-                continue
+    @property
+    def zid(self) -> str:
+        """The Zenoh id of the server's session: clients accept updates only from it."""
+        return str(self.session.info.zid())
+
+    def _replay(self, journal: Journal) -> None:
+        records = journal.take()
+        canonical = []
+        for r in records:
+            where = f"journal {journal.path} line {r.seq}"
             try:
-                doc = parse(line)
-            except ProtocolError as exc:
-                if number == len(lines):
-                    # a torn last line: written when the server died before fsync and
-                    # reply, so never acknowledged — dropping it loses nothing promised
-                    warnings.warn(
-                        f"journal {self._journal}: ignoring a torn last line",
-                        RuntimeWarning,
-                        stacklevel=2,
-                    )
-                    break
-                raise KineverseError(f"journal {self._journal} line {number}: {exc}") from exc
-            self.model.change(decode_changes(doc, self.registry))
+                changes = decode_changes(r.batch, self.registry)
+                self.model.change(changes)
+            except KineverseError as exc:
+                raise JournalError(f"{where} no longer applies: {exc}") from exc
+            if not journal.legacy and self.model.version != r.version:
+                raise JournalError(
+                    f"{where}: version {r.version}, replay gives {self.model.version}"
+                )
+            changed = sorted(map(str, self.model.pending_paths))
+            self.model.dispatch_events()
+            self._versions.update(changed, self.model.version)
+            if r.id is not None:
+                self._remember(r.id, self._ok(self.model.version, changed))
+            if journal.legacy:
+                batch = encode_changes(changes, self.registry)
+                canonical.append(Record(r.seq, None, self.model.version, changed, batch))
+        if journal.legacy:
+            journal.upgrade(canonical)
+
+    def _commit_view(self) -> View:
+        return View(self.model.version, self.model.data, self.model.operations, self.registry)
 
     # -- changes ------------------------------------------------------------------------------
     def _on_change(self, query: Any) -> None:
         try:
+            doc = parse(_payload(query), CHANGE_KEYS)
+            rid = request_id(doc)
             with self._lock:
-                doc = parse(_payload(query))
-                self.model.change(decode_changes(doc, self.registry))
-                line = json.dumps(doc, separators=(",", ":"))
-                if self._journal is not None:
-                    with self._journal.open("a") as f:
-                        f.write(line + "\n")
-                        f.flush()
-                        os.fsync(f.fileno())
-                self.model.dispatch_events()
-                changed, self._changed = self._changed, set()
-                version = self.model.version
-                self._publish(changed, version)
-                # the accepted batch as it was sent, stamped with the version it made
-                self._ops.put(f'{{"version":{version},{line[1:]}')
-            reply = {
-                "v": PROTOCOL_VERSION,
-                "ok": True,
-                "version": version,
-                "changed": sorted(map(str, changed)),
-            }
-            query.reply(query.key_expr, json.dumps(reply))
+                text = self._results.get(rid) if rid is not None else None
+                if text is None:  # not a retry of an answered request
+                    text = self._change(doc, rid)
         except Exception as exc:  # typed errors, and never let a request take the server down
-            query.reply(query.key_expr, _error(exc))
+            text = _error(exc)
+        query.reply(query.key_expr, text)
 
-    def _publish(self, changed: set[Path], version: int) -> None:
-        """One update per topmost changed path (its value holds every change below it),
-        listing the changed paths it covers; parents before children."""
-        tops = [p for p in changed if not any(Path(p[:n]) in changed for n in range(1, len(p)))]
+    def _change(self, doc: dict[str, Any], rid: str | None) -> str:
+        changes = decode_changes(doc, self.registry, max_changes=self.limits.batch_changes)
+        self._check_expected(doc.get("expect"))
+        if not changes:  # nothing to do: no new version, nothing journalled or published
+            return self._remember(rid, self._ok(self.model.version, []))
+        batch = encode_changes(changes, self.registry)  # what is sent on: rebuilt, validated
+        checkpoint = self.model.checkpoint()
+        started = time.monotonic()
+        try:
+            self.model.change(changes)
+            took = time.monotonic() - started
+            if took > self.limits.batch_seconds:
+                raise LimitError(
+                    f"the batch took {took:.1f} s to apply, more than the limit of "
+                    f"{self.limits.batch_seconds} s (batch_seconds); split it",
+                    limit="batch_seconds",
+                    value=took,
+                )
+            version = self.model.version
+            changed = sorted(map(str, self.model.pending_paths))
+            messages = self._updates(changed, version)
+            ops = _dumps({"v": PROTOCOL_VERSION, "version": version, **batch})
+            if len(ops) > MAX_MESSAGE_BYTES:
+                ops = _dumps({"v": PROTOCOL_VERSION, "version": version, "resync": True})
+            if self._journal is not None:
+                seq = self._journal.next_seq
+                self._journal.append(Record(seq, rid, version, changed, batch))
+        except BaseException:
+            self.model.rollback(checkpoint)
+            raise
+        # committed: from here on the batch is acknowledged
+        self.model.dispatch_events()
+        self._versions.update(changed, version)
+        self._view = self._commit_view()
+        self._publish(messages, ops)
+        return self._remember(rid, self._ok(version, changed))
+
+    def _check_expected(self, expect: Any) -> None:
+        """``{"version": v}``: the model must be at v; with ``"paths": [...]``: none of
+        them (nor what is above or below them) changed after v."""
+        if expect is None:
+            return
+        if not isinstance(expect, dict) or not {"version"} <= set(expect) <= {"version", "paths"}:
+            raise ProtocolError(
+                '\'expect\' must be {"version": n} or {"version": n, "paths": [...]}'
+            )
+        version, paths = expect["version"], expect.get("paths")
+        if type(version) is not int:
+            raise ProtocolError("'expect.version' must be an integer")
+        if paths is None:
+            if version != self.model.version:
+                raise StaleError(
+                    f"the batch was computed at model version {version}, the model is at "
+                    f"{self.model.version}: read again and resubmit",
+                    version=self.model.version,
+                )
+            return
+        if not isinstance(paths, list) or not all(isinstance(p, str) for p in paths):
+            raise ProtocolError("'expect.paths' must be a list of paths")
+        for p in paths:
+            seen = self._versions.of(Path(p))
+            if seen > version:
+                raise StaleError(
+                    f"{p or '<root>'} changed at version {seen}, after version {version} the "
+                    "batch was computed at: read again and resubmit",
+                    version=self.model.version,
+                    path=p,
+                )
+
+    def _ok(self, version: int, changed: list[str]) -> str:
+        return json.dumps(
+            {"v": PROTOCOL_VERSION, "ok": True, "version": version, "changed": changed}
+        )
+
+    def _remember(self, rid: str | None, text: str) -> str:
+        if rid is not None:
+            self._results[rid] = text
+            while len(self._results) > self.limits.remembered_ids:
+                self._results.popitem(last=False)
+        return text
+
+    def _updates(self, changed: list[str], version: int) -> list[tuple[str, str]]:
+        """The (key, message) of one update per topmost changed path (its value holds
+        every change below it), listing the changed paths it covers; parents first. An
+        update over the message limit tells clients to take a snapshot instead."""
+        paths = [Path(p) for p in changed]
+        known = set(paths)
+        tops = [p for p in paths if not any(Path(p[:n]) in known for n in range(1, len(p)))]
+        out = []
         for top in sorted(tops, key=len):
             found = self.model.has(top)
             doc: dict[str, Any] = {
@@ -153,67 +247,44 @@ class ModelServer:
                 "version": version,
                 "path": str(top),
                 "deleted": not found,
-                "changed": sorted(str(p) for p in changed if top.is_prefix_of(p)),
+                "changed": [str(p) for p in paths if top.is_prefix_of(p)],
             }
             if found:
-                doc["snapshot"] = self.model.snapshot(top)
-            # BLOCK: a burst of updates waits for the link instead of being dropped
-            self.session.put(self.keys.model(top), json.dumps(doc), congestion_control=_BLOCK)
+                text = _dumps({**doc, "snapshot": self.model.snapshot(top)})
+                if len(text) > MAX_MESSAGE_BYTES:
+                    text = _dumps({**doc, "resync": True})
+            else:
+                text = _dumps(doc)
+            out.append((self.keys.model(top), text))
+        return out
+
+    def _publish(self, updates: list[tuple[str, str]], ops: str) -> None:
+        try:
+            for key, text in updates:  # BLOCK: a burst waits for the link, is not dropped
+                self.session.put(key, text, congestion_control=_BLOCK, source_info=self._source())
+            self._ops.put(ops, source_info=self._source())
+        except Exception:  # committed already: clients that miss it resync on their timeout
+            log.exception("publishing version %d failed", self.model.version)
+
+    def _source(self) -> zenoh.SourceInfo:
+        self._sn += 1
+        return zenoh.SourceInfo(self._ops.id, self._sn)
 
     # -- read queries -------------------------------------------------------------------------
-    def _reader(self, key: str, answer: Callable[[dict[str, Any]], dict[str, Any]]) -> Any:
-        """A query handler: the answer of ``answer(request)``, encoded once per model
-        version and request (late joiners asking for the same snapshot share it)."""
+    def _reader(self, name: str) -> Any:
+        keys, make = READ_KEYS[name], getattr(View, name)
 
         def handle(query: Any) -> None:
             try:
                 payload = _payload(query)
-                doc = parse(payload) if payload else {"v": PROTOCOL_VERSION}
-                request = json.dumps(doc, sort_keys=True)
-                with self._lock:
-                    version = self.model.version
-                    text = self._answers.get((version, key, request))
-                    if text is None:
-                        reply = {"v": PROTOCOL_VERSION, "ok": True, "version": version}
-                        reply.update(answer(doc))
-                        text = json.dumps(reply)
-                        if any(k[0] != version for k in self._answers):
-                            self._answers.clear()
-                        if len(self._answers) < 64:
-                            self._answers[(version, key, request)] = text
-                query.reply(query.key_expr, text)
+                doc = parse(payload, keys) if payload else {"v": PROTOCOL_VERSION}
+                texts = self._view.answer(name, doc, make)
             except Exception as exc:
-                query.reply(query.key_expr, _error(exc))
+                texts = [_error(exc)]
+            for text in texts:
+                query.reply(query.key_expr, text)
 
         return handle
-
-    def _root(self, doc: dict[str, Any]) -> Path:
-        return Path(field(doc, "root", str, ""))
-
-    def _snapshot(self, doc: dict[str, Any]) -> dict[str, Any]:
-        root = self._root(doc)
-        snap = self.model.snapshot(root) if self.model.has(root) or not root else None
-        return {"root": str(root), "snapshot": snap}
-
-    def _paths(self, doc: dict[str, Any]) -> dict[str, Any]:
-        root = self._root(doc)
-        depth = field(doc, "depth", int, None)
-        if depth is not None and depth < 0:
-            raise ProtocolError("'depth' must be a non-negative integer")
-        found = self.model.paths(root, depth) if self.model.has(root) else []
-        return {"root": str(root), "paths": [str(p) for p in found]}
-
-    def _constraints(self, doc: dict[str, Any]) -> dict[str, Any]:
-        names = strings(doc, "symbols")
-        if names is None:
-            found = self.model.constraints
-        else:
-            found = self.model.constraints_affecting(km.symbol_from_name(n) for n in names)
-        return {"constraints": encode_value({str(p): c for p, c in found.items()}, self.registry)}
-
-    def _history(self, doc: dict[str, Any]) -> dict[str, Any]:
-        paths = strings(doc, "paths")
-        return {"model": self.model.save(paths=paths)}
 
     def close(self) -> None:
         """Stop serving (idempotent); the session stays open."""
@@ -223,3 +294,5 @@ class ModelServer:
             self._ops.undeclare()
             self._token.undeclare()
             self._queryables = []
+            if self._journal is not None:
+                self._journal.close()
