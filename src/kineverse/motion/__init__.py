@@ -1,6 +1,9 @@
-"""The motion layer: the QP controller, the integrator and recorders, lock exploration
-(DESIGN §5). Needs daqp (and matplotlib for plots)."""
+"""The motion layer: the QP controller, the integrator and recorders, lock exploration,
+the pushing contact model and controller (DESIGN §5). Needs daqp (and matplotlib for
+plots; coal for pushing)."""
 
+from ._contact import ContactModel as ContactModel
+from ._contact import contact_model as contact_model
 from ._explore import explore_goals as explore_goals
 from ._integrator import Integrator as Integrator
 from ._integrator import Recorder as Recorder
@@ -8,6 +11,8 @@ from ._integrator import RunResult as RunResult
 from ._integrator import run as run
 from ._loops import ConfigurationSolver as ConfigurationSolver
 from ._loops import loop_closure as loop_closure
+from ._pushing import PushingController as PushingController
+from ._pushing import PushResult as PushResult
 from ._qp import ControlledValue as ControlledValue
 from ._qp import QPController as QPController
 from ._qp import SoftConstraint as SoftConstraint

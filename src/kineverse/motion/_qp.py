@@ -160,9 +160,7 @@ class QPController:
         for g in gaps:
             goal_syms |= km.free_symbols(g)
         self._gap_args = tuple(sorted(goal_syms - params, key=lambda s: s.name))
-        self._gaps = (
-            km.compile(km.vstack(gaps), self._gap_args + self.parameters) if gaps else None
-        )
+        self._gaps = km.compile(km.vstack(gaps), self._gap_args + self.parameters) if gaps else None
         self._H = np.diag(np.asarray(weights, dtype=float))
         self._n = n_u + n_s
         self._m = len(ordered)

@@ -1,0 +1,275 @@
+"""A closed-loop pushing controller (thesis §4.2.3): a robot link closes an object's DoF.
+
+It knows nothing of drawers or doors: the model supplies the DoF's bodies and their pose
+expressions, the collision scene the contact points, the contact model the rows.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..errors import KineverseError
+from ..kinematics import DiffDriveJoint, OmniBaseJoint, bodies_moving_with, frame_symbols, frames
+from ..model import Constraint, Model, Path, PathLike
+from ._contact import Navigation, contact_model, rate
+from ._integrator import Integrator
+from ._qp import ControlledValue, QPController, SoftConstraint
+
+__all__ = ["PushResult", "PushingController"]
+
+
+def _polygon(base: OmniBaseJoint, sides: int = 8) -> dict[str, Constraint]:
+    """‖(ẋ, ẏ)‖ ≤ v as the inscribed regular polygon: |ẋ cos φ + ẏ sin φ| ≤ v cos(π/sides)."""
+    x, y, _ = (s.derivative() for s in base.dofs())
+    v = float(base.linear_speed or 0.0) * math.cos(math.pi / sides)
+    out = {}
+    for k in range(sides // 2):
+        phi = 2 * math.pi * k / sides
+        out[f"{base.name}/linear_speed_{k}"] = Constraint(
+            -v, v, math.cos(phi) * x + math.sin(phi) * y
+        )
+    return out
+
+
+class PushingController:
+    """Drives ``target`` (a position symbol of an object) to ``goal`` by pushing with
+    ``contact_link``; ``step(state, dt)`` returns velocity commands for a state measured
+    outside (a simulator, a robot) or integrated offline.
+
+    Args:
+        model: robot and object in one model; ``scene``: its collision scene.
+        robot: the robot's path (its joints' symbols are controlled, or ``joints``).
+        contact_link: the robot link that pushes.
+        target: the object's DoF (its velocity becomes a controlled value, thesis §4.2.3).
+        base: the robot's base joint path (omni: ẋ, ẏ, θ̇ controlled, ‖(ẋ, ẏ)‖ ≤ v as an
+            8-gon; differential drive: the wheel velocities, weighted ``wheel_weight``).
+        camera / camera_axis: a link to keep looking at the object, its view axis.
+        bodies: the object's bodies the contact may use (default: all moving with target).
+        navigation: ``"cross"`` (eq. 4.30), ``"linear"`` or ``"cubic"``.
+        ki_reach / ki_close: integral gains [1/s²] of the reach and close goals (the
+            original's 0.01 per 0.1 s iteration is 0.1).
+        closed_tolerance: |x − goal| below which the object counts as closed.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        scene: Any,
+        *,
+        robot: PathLike,
+        contact_link: PathLike,
+        target: km.Symbol,
+        base: PathLike | None = None,
+        camera: PathLike | None = None,
+        camera_axis: Sequence[float] = (1.0, 0.0, 0.0),
+        bodies: Sequence[PathLike] | None = None,
+        joints: Sequence[km.Symbol] | None = None,
+        goal: float = 0.0,
+        navigation: Navigation = "cross",
+        threshold: float = 0.01,
+        offset: float = 0.0,
+        ki_reach: float = 0.1,
+        ki_close: float = 0.0,
+        exp_factor: float = 1.1,
+        wheel_weight: float = 0.001,
+        closed_tolerance: float = 0.02,
+        solver: str = "daqp",
+        backend: Any = "c",
+        dt: float = 0.1,
+    ) -> None:
+        from ..geometry import Subworld
+
+        self.model, self.scene, self.target, self.goal = model, scene, target, goal
+        self.closed_tolerance = closed_tolerance
+        self.contact_link = Path(contact_link)
+        self.bodies = [Path(b) for b in (bodies or bodies_moving_with(model, [target]))]
+        self.bodies = [b for b in self.bodies if b in set(scene.bodies)]
+        if not self.bodies:
+            raise KineverseError(f"no body with collision geometry moves with {target.name}")
+        joint = model.get(base) if base is not None else None
+        if joint is not None and not isinstance(joint, OmniBaseJoint | DiffDriveJoint):
+            raise KineverseError(f"{base} is a {type(joint).__name__}, not a base joint")
+        positions = set(joints) if joints is not None else set()
+        if joints is None:
+            for path in frames(model, robot):
+                positions |= frame_symbols(model, path)
+        self.rules: dict[km.Symbol, Any] = {}  # rates of positions no velocity commands
+        wheels: tuple[km.Symbol, ...] = ()
+        if isinstance(joint, DiffDriveJoint):
+            positions -= set(joint.dofs())
+            wheels = joint.wheels
+            self.rules = {
+                s: km.tangent(e) for s, e in zip(joint.dofs(), joint.coordinates(), strict=True)
+            }
+        positions.add(target)
+        ordered = sorted(positions, key=lambda s: s.name)
+        velocities = [s.derivative() for s in ordered] + list(wheels)
+        constraints: dict[Any, Constraint] = dict(
+            model.constraints_affecting(set(ordered) | set(velocities))
+        )
+        if isinstance(joint, OmniBaseJoint):
+            constraints = {
+                k: c
+                for k, c in constraints.items()
+                if not str(k).startswith(f"{base}/") or not str(k).endswith("linear_speed")
+            }
+            constraints.update(_polygon(joint) if joint.linear_speed else {})
+        counts = {
+            s: sum(s in scene_symbols for scene_symbols in self._body_symbols()) for s in ordered
+        }
+        self.controlled = [
+            ControlledValue(s.derivative(), weight=0.01 * max(1, counts[s]) ** exp_factor)
+            for s in ordered
+        ] + [ControlledValue(w, weight=wheel_weight) for w in wheels]
+        u = [c.symbol for c in self.controlled]
+        link_pose = scene.pose_expression(self.contact_link)
+        object_pose = scene.pose_expression(self.bodies[0])
+        self.contact = contact_model(
+            link_pose, object_pose, target, u, threshold=threshold, offset=offset
+        )
+        constraints.update(self.contact.constraints)
+        i_reach = km.Position("contact/reach_integral")
+        i_close = km.Position("contact/close_integral")
+        g = self.contact.navigation(navigation)
+        reach = -(g + ki_reach * i_reach)
+        close = -(target - goal) - ki_close * i_close
+        soft = [
+            SoftConstraint("reach", reach, reach, rate(g, u), weight=1.0),
+            SoftConstraint("close", close, close, target.derivative(), weight=1.0),
+        ]
+        terms = {
+            "distance": self.contact.distance,
+            "in_contact": self.contact.in_contact,
+            "navigation": g,
+            "gaze": km.as_expr(0.0),
+        }
+        if camera is not None:
+            cam = model.get(Path(camera) / "pose")
+            c2o = km.position_of(object_pose) - km.position_of(cam)
+            view = km.as_expr(cam)[:3, :3] @ km.vector(list(camera_axis))
+            gaze = 1 - km.dot(c2o[:3], view) / km.norm(c2o[:3])
+            soft.append(SoftConstraint("look_at", -gaze, -gaze, rate(gaze, u), weight=1.0))
+            terms["gaze"] = gaze
+        self.parameters = (*self.contact.parameters, i_reach, i_close)
+        self.qp = QPController(
+            self.controlled,
+            constraints,
+            soft,
+            dt=dt,
+            solver=solver,
+            backend=backend,
+            parameters=self.parameters,
+        )
+        self._term_names = list(terms)
+        self._terms = km.compile(
+            km.vstack(list(terms.values())),
+            (*self.qp.state_symbols, *self.parameters),
+            backend=backend,
+        )
+        involved = [self.contact_link, *self.bodies]
+        syms: set[km.Symbol] = set()
+        for b in involved:
+            syms |= frame_symbols(model, b)
+        self._subworld = Subworld(scene, involved, sorted(syms, key=lambda s: s.name))
+        self._params = np.zeros(len(self.parameters))
+        self.last_terms: dict[str, float] = {}
+        self.last_contact: Any = None
+
+    def _body_symbols(self) -> list[frozenset[km.Symbol]]:
+        return [frame_symbols(self.model, b) for b in self.scene.bodies]
+
+    def reset(self) -> None:
+        """Forget the integral terms (a new push)."""
+        self._params[:] = 0.0
+
+    def closed(self, state: dict[km.Symbol, float]) -> bool:
+        """Whether the target is within ``closed_tolerance`` of its goal."""
+        return abs(state.get(self.target, 0.0) - self.goal) < self.closed_tolerance
+
+    def step(self, state: dict[km.Symbol, float], dt: float) -> dict[km.Symbol, float]:
+        """Velocity commands for ``state`` (positions of robot, base and target; missing
+        ones count as 0) over a period ``dt`` [s]: geometry query, matrices, solve.
+
+        Raises:
+            QPError: the QP could not be solved (its rows are named).
+        """
+        self._subworld.update(state)
+        cp = min(
+            (self.scene.closest_points(self.contact_link, b) for b in self.bodies),
+            key=lambda c: c.distance,
+        )
+        self.last_contact = cp
+        x = state.get(self.target, 0.0)
+        n = len(self.contact.parameters)
+        self._params[:n] = self.contact.values(
+            cp.local_a, cp.point_b, cp.normal, self.scene.pose(self.bodies[0]), self.goal, x, dt
+        )
+        values = [state.get(s, 0.0) for s in self.qp.state_symbols]
+        terms = self._terms(np.concatenate([values, self._params]))
+        self.last_terms = dict(zip(self._term_names, np.ravel(terms).tolist(), strict=True))
+        command = self.qp.solve(state, parameters=self._params, dt=dt)
+        self._params[n] += self.last_terms["navigation"] * dt
+        self._params[n + 1] += (x - self.goal) * dt
+        return command
+
+    def at_rest(self, tolerance: float = 1e-3) -> bool:
+        """Whether doing nothing was feasible in the last solve: no bound of it (box or
+        row) excludes 0 by more than ``tolerance`` (the original's equilibrium test)."""
+        m = self.qp.last_matrices
+        lower = np.concatenate([m["lb"].ravel(), m["lA"].ravel()])
+        upper = np.concatenate([m["ub"].ravel(), m["uA"].ravel()])
+        return bool(np.all(lower <= tolerance) and np.all(upper >= -tolerance))
+
+    def run(
+        self,
+        state: dict[km.Symbol, float],
+        *,
+        dt: float = 0.1,
+        iterations: int = 500,
+        on_step: Any = None,
+        tolerance: float = 1e-3,
+    ) -> PushResult:
+        """Push offline: step, integrate, until the thesis' rule stops it — the last solve
+        was at rest, or the decaying command sum a ← a/2 + u·Δt fell below ``tolerance``
+        (the stopping command is not applied) — or ``iterations`` solves ran.
+        ``on_step(i, state, command)`` is called after each timed iteration."""
+        integrator = Integrator(dt, self.rules)
+        current = dict(state)
+        accu = np.zeros(len(self.controlled))
+        times = []
+        reason = "iteration limit"
+        self.reset()
+        for i in range(1, iterations + 1):
+            start = time.perf_counter()
+            command = self.step(current, dt)
+            u = np.fromiter(command.values(), float, len(command))
+            accu = 0.5 * accu + u * dt
+            stop = self.at_rest(tolerance) or float(np.max(np.abs(accu))) <= tolerance
+            if not stop:
+                current = integrator.step(current, command)
+            times.append(time.perf_counter() - start)
+            if on_step is not None:
+                on_step(i, current, command)
+            if stop:
+                reason = "at rest"
+                break
+        return PushResult(len(times), current, reason, np.array(times), self.closed(current))
+
+
+@dataclass(frozen=True)
+class PushResult:
+    """How a push ended: solves run, the final state, why it stopped, each iteration's
+    wall time [s] (geometry, matrices, solve, integration) and whether it closed."""
+
+    iterations: int
+    state: dict[km.Symbol, float]
+    reason: str
+    seconds: np.ndarray
+    closed: bool
