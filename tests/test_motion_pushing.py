@@ -111,3 +111,43 @@ def test_bad_inputs_are_named(boxes):
         controller(boxes, base="box/constraints/x")
     with pytest.raises(KineverseError, match="controlled"):
         contact_model(np.eye(4), np.eye(4), X, [A.derivative()])
+
+
+@pytest.fixture(scope="module")
+def fetch_kitchen():
+    from kineverse.demos._pushing_world import build
+
+    return build("fetch-omni")
+
+
+@pytest.mark.parametrize("part", ["sink_area_left_upper_drawer_handle", "iai_fridge_door_handle"])
+def test_exact_contacts_need_no_offset_in_the_kitchen(fetch_kitchen, part):
+    w = fetch_kitchen
+    x = w.target(part)
+    c = PushingController(
+        w.model,
+        w.scene,
+        robot=w.prefix,
+        contact_link=w.contact_link,
+        target=x,
+        base=w.base,
+        camera=w.camera,
+        bodies=[f"kitchen/links/{part}"],
+        offset=0.0,
+    )
+    gaps = []
+
+    def check(i, state, command):
+        cp = c.last_contact
+        apart = np.linalg.norm(cp.point_a - cp.point_b)
+        gaps.append((cp.distance, apart, c.last_terms["distance"]))
+
+    result = c.run({**w.start, x: 0.4}, on_step=check)
+    assert result.closed and result.state[x] < 0.02
+    d, apart, term = np.array(gaps).T
+    positive = d > 0
+    assert positive.sum() > 10
+    # coal's gap is the distance of its witness points, and the contact model's d is it
+    assert np.allclose(d[positive], apart[positive], atol=1e-9)
+    assert np.allclose(term, d, atol=1e-9)
+    assert d.min() > -0.01  # never more than a centimetre into the handle
