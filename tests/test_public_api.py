@@ -14,12 +14,14 @@ import kineverse.math as km
 import kineverse.model as kmodel
 import kineverse.motion as kmotion
 import kineverse.network as knet
+import kineverse.viewer as kview
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize(
-    "module", [kineverse, km, kmodel, kkin, kgeo, kmotion, knet, kineverse.errors, kineverse.assets]
+    "module",
+    [kineverse, km, kmodel, kkin, kgeo, kmotion, knet, kview, kineverse.errors, kineverse.assets],
 )
 def test_every_exported_name_exists(module):
     for name in module.__all__:

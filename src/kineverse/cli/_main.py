@@ -12,6 +12,7 @@ from .._extras import install_hint
 from ..errors import KineverseError
 from ._network import add_commands as add_network_commands
 from ._urdf import add_commands
+from ._view import add_commands as add_view_commands
 
 
 def _missing(modules: tuple[str, ...]) -> list[str]:
@@ -134,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     gal.set_defaults(run=_demo_gallery)
     add_commands(commands)
     add_network_commands(commands)
+    add_view_commands(commands)
     return parser
 
 

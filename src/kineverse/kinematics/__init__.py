@@ -10,6 +10,7 @@ from ._connect import frame_symbols as frame_symbols
 from ._connect import frames as frames
 from ._connect import insert_joint as insert_joint
 from ._fk import ForwardKinematics as ForwardKinematics
+from ._frame_poses import FramePoses as FramePoses
 from ._joints import BallJoint as BallJoint
 from ._joints import ContinuousJoint as ContinuousJoint
 from ._joints import FixedJoint as FixedJoint

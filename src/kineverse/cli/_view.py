@@ -1,0 +1,144 @@
+"""``kineverse view``: the web viewer of a file, a live world or a recording; and
+``kineverse record``: an MCAP recording of a live world."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path as FilePath
+from typing import Any
+
+from ..errors import KineverseError
+from ._network import DEFAULT_ENDPOINT, _session, _wait_for_stop
+from ._urdf import _packages
+
+
+def _needs(*modules: str, extra: str) -> None:
+    import importlib.util
+
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise KineverseError(
+            f"this command needs {', '.join(missing)}: pip install 'kineverse[{extra}]'"
+        )
+
+
+def load_model_file(file: str, *, prefix: str | None = None, packages: tuple[str, ...] | list[str] = ()) -> Any:
+    """A model from a URDF or xacro file, or from a saved model (JSON)."""
+    from ..kinematics import load_urdf
+    from ..model import Model
+
+    path = FilePath(file)
+    if not path.is_file():
+        raise KineverseError(f"no such file: {file}")
+    if path.suffix == ".json":
+        try:
+            return Model.load(json.loads(path.read_text()))
+        except ValueError as exc:
+            raise KineverseError(f"{file} is not a saved model (JSON): {exc}") from None
+    model = Model()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_urdf(model, file, prefix=prefix, packages=_packages(list(packages)))
+    for w in caught:
+        print(f"kineverse: warning: {w.message}", file=sys.stderr)
+    return model
+
+
+def run_view(args: argparse.Namespace) -> int:
+    given = [x for x in (args.file, args.world, args.replay) if x is not None]
+    if len(given) != 1:
+        raise KineverseError("view needs exactly one of FILE, --world W or --replay FILE")
+    _needs("viser", extra="viewer")
+    session = None
+    viewer: Any
+    if args.replay is not None:
+        raise KineverseError("--replay: not yet")
+    if args.world is not None:
+        from ..viewer import LiveViewer
+
+        session = _session(args)
+        try:
+            viewer = LiveViewer(
+                session,
+                args.world,
+                root=args.root,
+                host=args.host,
+                port=args.port,
+                timeout=args.timeout,
+            )
+        except BaseException:
+            session.close()
+            raise
+    else:
+        from ..viewer import Viewer
+
+        model = load_model_file(args.file, prefix=args.prefix, packages=args.package)
+        viewer = Viewer(model, root=args.root, host=args.host, port=args.port)
+    print(f"kineverse: viewer on {viewer.url} (Ctrl-C stops)", flush=True)
+    try:
+        _wait_for_stop()
+    finally:
+        viewer.close()
+        if session is not None:
+            session.close()
+    return 0
+
+
+def _viewer_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", default="127.0.0.1", help="address to serve on (default: %(default)s)")
+    p.add_argument("--port", type=int, default=8080, help="port (default: %(default)s; 0: any)")
+
+
+def _world_arguments(p: argparse.ArgumentParser, *, required: bool) -> None:
+    p.add_argument(
+        "--world",
+        default=None,
+        required=required,
+        metavar="W",
+        help="a model server's world (live)",
+    )
+    p.add_argument(
+        "--connect",
+        default=DEFAULT_ENDPOINT,
+        metavar="ENDPOINT",
+        help="the server's Zenoh endpoint (default: %(default)s)",
+    )
+    p.add_argument("--config", default=None, metavar="ZENOH.json5", help="a Zenoh configuration")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=5.0,
+        help="seconds to wait for the server (default: %(default)s)",
+    )
+
+
+def add_commands(commands: Any) -> None:
+    view = commands.add_parser(
+        "view",
+        help="web viewer (viser) of a URDF, a saved model, a live world or a recording",
+        description="Serve a browser view of a model: visual meshes (collision shapes and "
+        "frames as toggles), a slider per free DoF within its limits and the model's paths. "
+        "With --world it mirrors a model server live (changes appear as they happen; the "
+        "sliders publish on, and follow, the world's joint-state stream); with --replay it "
+        "plays an MCAP recording back with a time slider. Prints the URL; Ctrl-C stops.",
+        epilog="examples:\n  kineverse view robot.urdf --port 8080\n"
+        "  kineverse view --world default\n  kineverse view --replay run.mcap",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    view.add_argument("file", nargs="?", default=None, help="URDF, xacro or saved model (.json)")
+    view.add_argument("--replay", default=None, metavar="FILE", help="an MCAP recording")
+    view.add_argument("--prefix", default=None, help="model path of a URDF (default: its name)")
+    view.add_argument("--root", default="", help="only frames below this model path")
+    view.add_argument(
+        "--package",
+        action="append",
+        default=[],
+        metavar="NAME=DIR",
+        help="where package://NAME/ points (repeatable)",
+    )
+    _viewer_arguments(view)
+    _world_arguments(view, required=False)
+    view.set_defaults(run=run_view)

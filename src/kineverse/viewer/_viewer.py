@@ -1,0 +1,206 @@
+"""The web viewer of a model: a viser server drawing the model's bodies, with sliders for
+its free DoFs, following the model as it changes."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..errors import KineverseError
+from ..kinematics import FramePoses
+from ..model import Model, Path, PathLike
+from ._assets import AssetCache
+from ._panel import Panel
+from ._scene import BodyNodes
+
+__all__ = ["Viewer", "start_server"]
+
+
+def start_server(host: str, port: int) -> Any:
+    """A viser server on ``host:port`` (its own bundled client; nothing from the internet),
+    z up, with a ground grid."""
+    import viser
+
+    try:
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    except OSError as exc:
+        raise KineverseError(
+            f"cannot serve the viewer on {host}:{port}: {exc}; pass another "
+            "--port (0 picks a free one)"
+        ) from exc
+    server.scene.set_up_direction("+z")
+    server.scene.add_grid(
+        "/grid",
+        width=20,
+        height=20,
+        cell_size=0.5,
+        section_size=1.0,
+        cell_color=(228, 228, 228),
+        section_color=(205, 205, 205),
+    )
+    return server
+
+
+class Viewer:
+    """A browser view of ``model`` (frames at or below ``root``) on http://host:port.
+
+    Every rigid body's visual meshes are drawn (collision shapes and frame axes by
+    toggles); each free DoF gets a slider within its position limits. Changes of the model
+    (its events) are picked up by a background thread at most ``rate`` times a second:
+    new, changed or removed bodies appear without a restart, meshes are read once.
+    ``port=0`` picks a free port. Close it with :meth:`close` (or use ``with``).
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        *,
+        root: PathLike = "",
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        rate: float = 60.0,
+        title: str = "Kineverse",
+    ) -> None:
+        if not rate > 0:
+            raise KineverseError(f"rate must be positive, got {rate}")
+        self.model = model
+        self.root = Path(root)
+        self.rate = float(rate)
+        self.title = title
+        self.server = start_server(host, port)
+        self.assets = AssetCache()
+        self.nodes = BodyNodes(self.server, self.assets)
+        self.panel = Panel(self.server, self.nodes, self._slider_moved)
+        #: Configuration values by symbol (sliders, :meth:`set_values`, joint states).
+        self.values: dict[km.Symbol, float] = {}
+        #: Called with {symbol: value} when a user moves a slider.
+        self.on_user_values: list[Callable[[dict[km.Symbol, float]], None]] = []
+        #: Number of pose updates sent and model rebuilds done.
+        self.updates = 0
+        self.rebuilds = 0
+        self.poses: FramePoses | None = None
+        self._lock = threading.Lock()
+        self._model_dirty = True
+        self._values_dirty = True
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._camera_set = False
+        self._handle = model.on_path(self.root, self._mark_model)
+        self._thread = threading.Thread(target=self._loop, daemon=True, name="kineverse-viewer")
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _mark_model(self, _paths: Any = None) -> None:
+        self._model_dirty = True
+        self._wake.set()
+
+    def _slider_moved(self, symbol: km.Symbol, value: float) -> None:
+        with self._lock:
+            if abs(self.values.get(symbol, 0.0) - value) <= 1e-12:
+                return  # the program set it
+            self.values[symbol] = value
+            self._values_dirty = True
+        self._wake.set()
+        for callback in self.on_user_values:
+            callback({symbol: value})
+
+    def set_values(self, values: Mapping[km.Symbol, float]) -> None:
+        """Set configuration values (the sliders follow)."""
+        with self._lock:
+            self.values.update({s: float(v) for s, v in values.items()})
+            self._values_dirty = True
+        self._wake.set()
+
+    # -- the loop --------------------------------------------------------------------------
+    def _loop(self) -> None:
+        period = 1.0 / self.rate
+        while not self._stop.is_set():
+            self._wake.wait(timeout=0.25)
+            self._wake.clear()
+            if self._stop.is_set():
+                break
+            started = time.monotonic()
+            try:
+                self.refresh()
+            except Exception as exc:  # keep serving; show what went wrong
+                self.panel.status.content = f"**error:** {type(exc).__name__}: {exc}"
+            self._stop.wait(max(0.0, period - (time.monotonic() - started)))
+
+    def refresh(self) -> None:
+        """Bring the scene up to date now (the background thread calls this)."""
+        if self._model_dirty:
+            self._model_dirty = False
+            self._rebuild()
+        with self._lock:
+            dirty, self._values_dirty = self._values_dirty, False
+            values = dict(self.values)
+        if dirty and self.poses is not None:
+            poses = self.poses(values)
+            with self.server.atomic():
+                self.nodes.set_poses(poses)
+                self.panel.show_values({s: values[s] for s in self.poses.symbols if s in values})
+                self.updates += 1
+                self._status()
+            if not self._camera_set and self.nodes.nodes:
+                self._camera_set = self._frame_camera()
+
+    def _rebuild(self) -> None:
+        poses = FramePoses(self.model, self.root)
+        with self.server.atomic():
+            self.nodes.sync(poses.frames)
+            with self._lock:
+                self.values.update(self.panel.set_dofs(self.model, poses.symbols, self.values))
+            self.panel.set_paths(self.model)
+            self.poses = poses
+            self.rebuilds += 1
+            for node in self.nodes.nodes.values():
+                node.pose = np.full((4, 4), np.nan)  # resend every pose
+            self._values_dirty = True
+
+    def _status(self) -> None:
+        n_dofs = len(self.poses.symbols) if self.poses else 0
+        self.panel.status.content = (
+            f"**{self.title}** · version {self.model.version} · {len(self.nodes.nodes)} "
+            f"frames · {n_dofs} DoFs · update {self.updates}"
+        )
+
+    def _frame_camera(self) -> bool:
+        bounds = self.nodes.bounds()
+        if bounds is None:
+            return False
+        lo, hi = bounds
+        centre = (lo + hi) / 2
+        size = max(float(np.max(hi - lo)), 1.0)
+        camera = self.server.initial_camera
+        camera.look_at = tuple(centre)
+        camera.position = eye = tuple(centre + np.array([0.7, -1.0, 0.6]) * size)
+        for client in self.server.get_clients().values():
+            client.camera.look_at = tuple(centre)
+            client.camera.position = eye
+        return True
+
+    def close(self) -> None:
+        """Stop the viewer's thread and its web server (idempotent)."""
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        self._wake.set()
+        self._thread.join(timeout=5.0)
+        self._handle.remove()
+        self.server.stop()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *_: Any) -> None:
+        self.close()

@@ -1,0 +1,123 @@
+"""Headless Chromium (Debian's package) driven by Playwright, for the viewer's tests and
+benchmark: pages on 127.0.0.1 only, screenshots as pixel arrays."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import pathlib
+import shutil
+import tempfile
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+CHROMIUM = pathlib.Path("/usr/bin/chromium")
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+VIEWPORT = {"width": 1000, "height": 700}
+
+
+@contextlib.contextmanager
+def chromium() -> Iterator[Any]:
+    """A browser context in a new, empty user-data directory; closed on exit."""
+    from playwright.sync_api import sync_playwright
+
+    profile = tempfile.mkdtemp(prefix="kineverse-chromium-")
+    try:
+        with sync_playwright() as p:
+            context = p.chromium.launch_persistent_context(
+                profile,
+                executable_path=str(CHROMIUM),
+                args=FLAGS,
+                headless=True,
+                viewport=VIEWPORT,
+                timeout=60_000,
+            )
+            try:
+                yield context
+            finally:
+                context.close()
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+class Page:
+    """A page of the viewer: every request it makes is recorded (to check that nothing
+    leaves 127.0.0.1)."""
+
+    def __init__(self, context: Any, url: str) -> None:
+        self.page = context.new_page()
+        self.requests: list[str] = []
+        self.page.on("request", lambda r: self.requests.append(r.url))
+        self.page.set_default_timeout(30_000)
+        self.page.goto(url)
+
+    def status(self) -> str:
+        """The viewer's status line ('… version V · … update U')."""
+        found = self.page.get_by_text("· update", exact=False)
+        return found.first.inner_text() if found.count() else ""
+
+    def wait_for_status(self, text: str, timeout: float = 20.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.status():
+                return True
+            time.sleep(0.02)
+        return False
+
+    def dismiss_notifications(self) -> None:
+        """Close viser's "software WebGL" notice (it covers a corner of the scene)."""
+        for button in self.page.locator(".mantine-Notification-closeButton").all():
+            with contextlib.suppress(Exception):
+                button.click(timeout=2_000)
+
+    def pixels(self) -> np.ndarray:
+        """A screenshot as an (H, W, 3) uint8 array."""
+        from PIL import Image
+
+        png = self.page.screenshot()
+        return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+
+    def save(self, path: str | pathlib.Path) -> None:
+        self.page.screenshot(path=str(path))
+
+    def close(self) -> None:
+        self.page.close()
+
+
+def scene_region(image: np.ndarray) -> np.ndarray:
+    """The part of a screenshot left of viser's control panel."""
+    return image[:, : int(image.shape[1] * 0.64)]
+
+
+def drawn(image: np.ndarray) -> np.ndarray:
+    """Pixels darker than the background and the grid lines: something is drawn there."""
+    return image.astype(int).sum(axis=2) < 3 * 190
+
+
+def changed(a: np.ndarray, b: np.ndarray, threshold: int = 40) -> np.ndarray:
+    """Pixels that differ clearly between two screenshots."""
+    return np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > threshold
+
+
+def settle(page: Page, seconds: float = 1.0) -> np.ndarray:
+    """A screenshot once two taken ``seconds`` apart agree (rendering done), bounded."""
+    previous = page.pixels()
+    for _ in range(10):
+        time.sleep(seconds)
+        current = page.pixels()
+        if changed(previous, current).sum() < 50:
+            return current
+        previous = current
+    return previous

@@ -1,0 +1,189 @@
+"""The web viewer in a real headless Chromium: the robot is drawn, a slider moved in the
+page moves the link, a change on the model server shows up, nothing leaves 127.0.0.1."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("viser")
+pytest.importorskip("playwright")
+
+import kineverse.math as km
+from browser import CHROMIUM, Page, changed, chromium, drawn, scene_region, settle
+from kineverse.kinematics import load_urdf
+from kineverse.model import Model
+from kineverse.viewer import Viewer
+from robots import URDFS
+
+if not CHROMIUM.exists():  # .ci/run installs it (apt-get install -y chromium)
+    pytest.skip("Debian's chromium is not installed", allow_module_level=True)
+
+
+def wait_for(condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return condition()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with chromium() as context:
+        yield context
+
+
+@pytest.fixture
+def panda_viewer():
+    model = Model()
+    load_urdf(model, URDFS["panda"])
+    viewer = Viewer(model, port=0)
+    try:
+        yield viewer
+    finally:
+        viewer.close()
+
+
+def open_page(browser, viewer, status="update"):
+    page = Page(browser, viewer.url)
+    assert page.wait_for_status(status), f"no status {status!r}: {page.status()!r}"
+    page.dismiss_notifications()
+    return page
+
+
+def only_local(page):
+    local = ("http://127.0.0.1", "ws://127.0.0.1", "blob:http://127.0.0.1", "data:")
+    return [u for u in page.requests if not u.startswith(local)]
+
+
+def test_the_panda_is_drawn_and_a_slider_moved_in_the_page_moves_the_arm(
+    browser, panda_viewer, tmp_path
+):
+    page = open_page(browser, panda_viewer)
+    try:
+        before = settle(page)
+        page.save(tmp_path / "panda.png")
+        robot = drawn(scene_region(before))
+        assert robot.sum() > 3000  # the arm's pixels, not the white background and grid
+        ys, xs = np.nonzero(robot)
+        assert 150 < xs.mean() < 500 and 150 < ys.mean() < 550  # near the image centre
+
+        joint2 = km.Position("panda/joints/panda_joint2")
+        _, hi = panda_viewer.model.bounds(joint2)
+        sliders = page.page.get_by_role("slider")
+        index = list(panda_viewer.panel.sliders).index(joint2)
+        sliders.nth(index).focus()
+        page.page.keyboard.press("End")  # the thumb to its maximum, as a user does
+        assert wait_for(lambda: abs(panda_viewer.values[joint2] - hi) < 1e-9)
+        after = settle(page)
+        page.save(tmp_path / "panda_moved.png")
+        moved = changed(scene_region(before), scene_region(after))
+        assert moved.sum() > 1500  # the upper arm swung over
+        assert only_local(page) == []
+    finally:
+        page.close()
+
+
+@pytest.fixture
+def world(tmp_path):
+    """A model server and a live viewer in their own Zenoh sessions on loopback."""
+    import socket
+
+    from kineverse.network import ModelServer, open_session
+    from kineverse.viewer import LiveViewer
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    s.close()
+    server_session = open_session(listen=[endpoint])
+    viewer_session = open_session(connect=[endpoint])
+    client_session = open_session(connect=[endpoint])
+    time.sleep(0.3)
+    server = ModelServer(server_session, "view")
+    viewer = None
+    try:
+        viewer = LiveViewer(viewer_session, "view", port=0)
+        yield server, viewer, client_session
+    finally:
+        if viewer is not None:
+            viewer.close()
+        server.close()
+        for session in (client_session, viewer_session, server_session):
+            session.close()
+
+
+def upload(session, file, **kwargs):
+    from kineverse.model import Append
+    from kineverse.network import ModelClient
+
+    scratch = Model()
+    load_urdf(scratch, file, **kwargs)
+    client = ModelClient(session, "view")
+    try:
+        return client.submit([Append(t, op) for t, op in scratch.operations])
+    finally:
+        client.close()
+
+
+def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser, world, tmp_path):
+    import json
+
+    from kineverse.model import Delete
+    from kineverse.network import ModelClient, joint_state_message
+
+    server, viewer, session = world
+    upload(session, URDFS["testbot"], prefix="bot")
+    page = open_page(browser, viewer, status=f"version {server.model.version}")
+    try:
+        first = settle(page)
+        page.save(tmp_path / "live_one.png")
+        assert drawn(scene_region(first)).sum() > 1000
+
+        # a second robot uploaded while the page is open appears without a reload
+        version = upload(session, URDFS["panda"], prefix="panda")
+        assert page.wait_for_status(f"version {version}", timeout=5.0)
+        second = settle(page)
+        page.save(tmp_path / "live_two.png")
+        assert changed(scene_region(first), scene_region(second)).sum() > 1000
+
+        # sliders publish on the frame publisher's stream ...
+        heard = []
+        sub = session.declare_subscriber(
+            viewer.mirror.keys.joint_states,
+            lambda s: heard.append(json.loads(s.payload.to_bytes())),
+        )
+        joint1 = km.Position("panda/joints/panda_joint1")
+        slider = page.page.get_by_role("slider").nth(list(viewer.panel.sliders).index(joint1))
+        slider.focus()
+        page.page.keyboard.press("End")
+        assert wait_for(lambda: any(joint1.name in m["name"] for m in heard))
+        sub.undeclare()
+
+        # ... and follow other publishers
+        joint2 = km.Position("panda/joints/panda_joint2")
+        pub = session.declare_publisher(viewer.mirror.keys.joint_states)
+        assert wait_for(
+            lambda: pub.put(joint_state_message({joint2: 1.0})) or viewer.values.get(joint2) == 1.0
+        )
+        pub.undeclare()
+        assert wait_for(lambda: abs(viewer.panel.sliders[joint2].value - 1.0) < 1e-9)
+
+        # removing the panda's operations removes it from the view
+        client = ModelClient(session, "view")
+        try:
+            tags = [t for t in server.model.tags if t.startswith("create panda") or "panda/" in t]
+            version = client.submit([Delete(t) for t in reversed(tags)])
+        finally:
+            client.close()
+        assert page.wait_for_status(f"version {version}", timeout=5.0)
+        assert wait_for(lambda: not any(str(p).startswith("panda") for p in viewer.nodes.nodes))
+        third = settle(page)
+        assert changed(scene_region(second), scene_region(third)).sum() > 1000
+        assert only_local(page) == []
+    finally:
+        page.close()
