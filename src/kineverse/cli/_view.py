@@ -25,7 +25,9 @@ def _needs(*modules: str, extra: str) -> None:
         )
 
 
-def load_model_file(file: str, *, prefix: str | None = None, packages: tuple[str, ...] | list[str] = ()) -> Any:
+def load_model_file(
+    file: str, *, prefix: str | None = None, packages: tuple[str, ...] | list[str] = ()
+) -> Any:
     """A model from a URDF or xacro file, or from a saved model (JSON)."""
     from ..kinematics import load_urdf
     from ..model import Model
