@@ -8,8 +8,10 @@ import dataclasses
 import json
 import logging
 import signal
+import socket
 import sys
 import threading
+import time
 import warnings
 from pathlib import Path as FilePath
 from typing import Any
@@ -28,8 +30,43 @@ def _session(args: argparse.Namespace, *, serve: bool = False) -> Any:
     if args.config:
         return open_session(config_file=args.config)
     if serve:
-        return open_session(listen=[args.listen])
+        try:
+            return open_session(listen=[args.listen])
+        except Exception as exc:  # zenoh.ZError: the endpoint is taken or invalid
+            if "in use" not in str(exc).lower():
+                raise KineverseError(f"cannot listen on {args.listen}: {exc}") from None
+            raise KineverseError(
+                f"{args.listen} is already in use (another 'kineverse serve'?): stop it, or "
+                f"serve on another port with --listen tcp/127.0.0.1:<port> and pass the same "
+                f"endpoint to the clients with --connect"
+            ) from None
+    _check_listening(args.connect)
     return open_session(connect=[args.connect])
+
+
+def _check_listening(endpoint: str) -> None:
+    """Fail at once when nothing accepts TCP connections at a ``tcp/host:port`` endpoint
+    (Zenoh would keep retrying until the command's timeout)."""
+    kind, _, address = endpoint.partition("/")
+    host, _, port = address.rpartition(":")
+    if kind != "tcp" or not port.isdigit():
+        return  # other transports: let Zenoh decide
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=1.0).close()
+    except OSError as exc:
+        raise KineverseError(
+            f"nothing listens at {endpoint} ({exc.strerror or exc}): start a server with "
+            f"'kineverse serve' (or pass its endpoint with --connect)"
+        ) from None
+
+
+_said: set[str] = set()
+
+
+def _say_once(message: str) -> None:
+    if message not in _said:
+        _said.add(message)
+        print(message, file=sys.stderr, flush=True)
 
 
 def _wait_for_stop() -> None:
@@ -49,8 +86,8 @@ def run_serve(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="kineverse: %(message)s")
     try:
         server = ModelServer(session, args.world, journal=args.journal, recover=args.recover)
-    except KineverseError:
-        session.close()
+    except BaseException:
+        session.close()  # else Zenoh's threads keep the process alive after the error
         raise
     where = f"config {args.config}" if args.config else args.listen
     print(
@@ -149,6 +186,11 @@ def run_upload(args: argparse.Namespace) -> int:
 def run_list(args: argparse.Namespace) -> int:
     with _Client(args) as client:
         paths = client.paths(args.path, depth=args.depth)
+        if args.path and not paths and not client.has(args.path):
+            raise KineverseError(
+                f"the server's model has nothing at {args.path!r}; 'kineverse list' shows "
+                f"the top-level paths"
+            )
     for p in paths:
         print(p)
     return 0
@@ -222,10 +264,25 @@ def pretty(value: Any, indent: int = 0) -> str:
 def run_publish_frames(args: argparse.Namespace) -> int:
     from ..network import FramePublisher
 
-    session = _session(args)
-    publisher = FramePublisher(
-        session, args.world, root=args.root, rate=args.rate, timeout=args.timeout
-    )
+    while True:
+        try:
+            session = _session(args)
+        except KineverseError as exc:
+            if not args.wait:
+                raise
+            _say_once(f"kineverse: waiting for a server ({exc})")
+            time.sleep(1.0)
+            continue
+        try:
+            publisher = FramePublisher(
+                session, args.world, root=args.root, rate=args.rate, timeout=args.timeout
+            )
+            break
+        except BaseException as exc:
+            session.close()  # else Zenoh's threads keep the process alive after the error
+            if not (args.wait and isinstance(exc, KineverseError)):
+                raise
+            _say_once(f"kineverse: waiting for a server ({exc})")
     print(
         f"kineverse: publishing the frames of world {args.world!r} at {args.rate} Hz on "
         f"{publisher.keys.frames} (static: {publisher.keys.frames_static}); joint states "
@@ -365,5 +422,10 @@ def add_commands(commands: Any) -> None:
     )
     pf.add_argument("--root", default="", help="only frames below this path")
     pf.add_argument("--rate", type=float, default=30.0, help="Hz (default: %(default)s)")
+    pf.add_argument(
+        "--wait",
+        action="store_true",
+        help="wait for the server to come up (default: exit with an error if there is none)",
+    )
     _connection(pf)
     pf.set_defaults(run=run_publish_frames)
