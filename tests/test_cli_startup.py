@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 
 from test_network import free_endpoint
 from test_network_processes import serve, stop
@@ -20,12 +19,11 @@ def kv(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
 def test_commands_without_a_server_fail_at_once_naming_the_endpoint():
     endpoint = free_endpoint()
     for command in (["list"], ["publish-frames"], ["show", "a"]):
-        started = time.monotonic()
-        result = kv(*command, "--connect", endpoint, "--timeout", "30")
+        # a 600 s timeout that is not sat out (kv gives up after 120 s)
+        result = kv(*command, "--connect", endpoint, "--timeout", "600", timeout=120)
         assert result.returncode == 1, command
         assert f"nothing listens at {endpoint}" in result.stderr
         assert "Traceback" not in result.stderr
-        assert time.monotonic() - started < 30  # did not sit out the 30 s timeout
 
 
 def test_a_second_server_on_the_same_port_says_what_to_do():

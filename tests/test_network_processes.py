@@ -209,6 +209,7 @@ def test_the_command_line_tools_end_to_end(tmp_path, capsys):
     first, second = free_endpoint(), free_endpoint()
     a, b = serve(first, "cli"), serve(second, "cli")
     try:
+        assert "serving" in a.stdout.readline() and "serving" in b.stdout.readline()
         on_a = ["--world", "cli", "--connect", first, "--timeout", "20"]
         on_b = ["--world", "cli", "--connect", second, "--timeout", "20"]
         urdf = str(URDFS["fetch"])

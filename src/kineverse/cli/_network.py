@@ -22,6 +22,7 @@ from .. import math as km
 from ..errors import KineverseError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+STARTUP_GRACE = 3.0  # [s] a server being started at the same time may take this long
 
 
 def _session(args: argparse.Namespace, *, serve: bool = False) -> Any:
@@ -40,24 +41,30 @@ def _session(args: argparse.Namespace, *, serve: bool = False) -> Any:
                 f"serve on another port with --listen tcp/127.0.0.1:<port> and pass the same "
                 f"endpoint to the clients with --connect"
             ) from None
-    _check_listening(args.connect)
+    _check_listening(args.connect, grace=min(args.timeout, STARTUP_GRACE))
     return open_session(connect=[args.connect])
 
 
-def _check_listening(endpoint: str) -> None:
-    """Fail at once when nothing accepts TCP connections at a ``tcp/host:port`` endpoint
-    (Zenoh would keep retrying until the command's timeout)."""
+def _check_listening(endpoint: str, grace: float) -> None:
+    """Fail soon when nothing accepts TCP connections at a ``tcp/host:port`` endpoint
+    (Zenoh would keep retrying until the command's timeout); a server still starting
+    (``kineverse serve & kineverse upload ...``) gets ``grace`` seconds."""
     kind, _, address = endpoint.partition("/")
     host, _, port = address.rpartition(":")
     if kind != "tcp" or not port.isdigit():
         return  # other transports: let Zenoh decide
-    try:
-        socket.create_connection((host.strip("[]"), int(port)), timeout=1.0).close()
-    except OSError as exc:
-        raise KineverseError(
-            f"nothing listens at {endpoint} ({exc.strerror or exc}): start a server with "
-            f"'kineverse serve' (or pass its endpoint with --connect)"
-        ) from None
+    deadline = time.monotonic() + grace
+    while True:
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=1.0).close()
+            return
+        except OSError as exc:
+            if time.monotonic() >= deadline:
+                raise KineverseError(
+                    f"nothing listens at {endpoint} ({exc.strerror or exc}): start a server "
+                    f"with 'kineverse serve' (or pass its endpoint with --connect)"
+                ) from None
+            time.sleep(0.1)
 
 
 _said: set[str] = set()
