@@ -11,6 +11,7 @@ from .. import __version__
 from .._extras import install_hint
 from ..errors import KineverseError
 from ._network import add_commands as add_network_commands
+from ._system import add_commands as add_system_commands
 from ._urdf import add_commands
 from ._view import add_commands as add_view_commands
 
@@ -136,6 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_commands(commands)
     add_network_commands(commands)
     add_view_commands(commands)
+    add_system_commands(commands, demos)
     return parser
 
 

@@ -1,3 +1,31 @@
 """The simulation layer: a MuJoCo physics simulation of the models (robot velocity-controlled,
 objects pushed for real), publishing joint states and noisy pose observations. Needs
-``pip install 'kineverse[sim]'``."""
+``pip install 'kineverse[sim]'``. See docs/sim.md."""
+
+import os as _os
+
+# MuJoCo picks its OpenGL backend when it is imported: offscreen EGL unless told otherwise.
+_os.environ.setdefault("MUJOCO_GL", "egl")
+
+from ._disturb import Opening as Opening
+from ._disturb import parse_opening as parse_opening
+from ._disturb import random_openings as random_openings
+from ._messages import SimKeys as SimKeys
+from ._messages import command_message as command_message
+from ._messages import observation_message as observation_message
+from ._messages import read_command as read_command
+from ._messages import read_observation as read_observation
+from ._messages import read_state as read_state
+from ._messages import state_message as state_message
+from ._mjcf import BaseDrive as BaseDrive
+from ._mjcf import MjcfScene as MjcfScene
+from ._mjcf import SimJoint as SimJoint
+from ._mjcf import SimulationError as SimulationError
+from ._mjcf import build_mjcf as build_mjcf
+from ._node import SimulatorNode as SimulatorNode
+from ._observe import PoseObserver as PoseObserver
+from ._observe import noise_sigma as noise_sigma
+from ._physics import Simulation as Simulation
+from ._render import Renderer as Renderer
+
+__all__ = [name for name in dir() if not name.startswith("_")]

@@ -1,0 +1,215 @@
+"""The simulator as a network node: builds the scene from the served model, takes velocity
+commands, publishes joint states, pose observations and the ground truth."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..model import Path, PathLike
+from ..network import PROTOCOL_VERSION, OperationsClient
+from ._disturb import Opening, random_openings
+from ._messages import SimKeys, observation_message, read_command, state_message
+from ._mjcf import SimulationError
+from ._observe import PoseObserver
+from ._physics import Simulation
+
+__all__ = ["SimulatorNode"]
+
+CAMERAS = ("head_mount_link", "head_camera_link", "head_plate_frame")
+
+
+class SimulatorNode:
+    """Simulates the served model's ``robot`` among its other articulated objects.
+
+    Publishes (stamps are sim time [s]) the robot's joint states at ``rate`` Hz on
+    ``…/joint_states`` (the frame publisher's format plus ``stamp`` and ``velocity``), the
+    passive objects' true configuration on ``…/sim/truth`` at the same rate, and the
+    noisy poses of their links in ``camera``'s view cone at ``observation_rate`` Hz on
+    ``…/observations``. Takes velocity commands from ``…/commands/<robot>``. Runs
+    ``realtime_factor`` × real time (0: as fast as it can).
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        world: str = "default",
+        *,
+        robot: PathLike,
+        objects: Sequence[PathLike] | None = None,
+        camera: str | None = None,
+        alpha: float = 0.01,
+        rate: float = 50.0,
+        observation_rate: float = 30.0,
+        realtime_factor: float = 1.0,
+        openings: Iterable[Opening] = (),
+        random: int = 0,
+        seed: int = 0,
+        opening_interval: float = 20.0,
+        start: Mapping[str, float] | None = None,
+        timeout: float = 10.0,
+        fov: float = np.radians(54.0),
+        near: float = 0.4,
+        far: float = 6.0,
+        **options: Any,
+    ) -> None:
+        if not (rate > 0 and observation_rate > 0 and realtime_factor >= 0 and alpha >= 0):
+            raise SimulationError("rates must be positive, realtime factor and noise ≥ 0")
+        self.keys = SimKeys(world)
+        self.robot = Path(robot)
+        self.rate, self.observation_rate = float(rate), float(observation_rate)
+        self.realtime_factor = float(realtime_factor)
+        self.mirror = OperationsClient(session, world, timeout=timeout)
+        try:
+            self._wait_for(self.robot, objects, timeout)
+            only = None if objects is None else [Path(o) for o in objects]
+            self.sim = Simulation(self.mirror.model, robots=[self.robot], objects=only, **options)
+        except BaseException:
+            self.mirror.close()
+            raise
+        self.passive = tuple(o for o in self.sim.scene.objects if o != self.robot)
+        self.camera = self._camera(camera)
+        self.observer = PoseObserver(fov=fov, near=near, far=far, alpha=alpha, seed=seed)
+        if start:
+            self.sim.set_positions(start)
+        chosen = list(openings)
+        if random:
+            parts = self.sim.parts()
+            chosen += random_openings(parts, random, seed=seed, interval=opening_interval)
+        self.openings = self.sim.schedule(chosen)
+        mimics = self.sim.scene.mimics  # their positions follow from the others
+        self._published = [n for n in self.sim.robot_dofs() if n not in mimics]
+        self._lock = threading.Lock()
+        self._pending: dict[str, float] = {}
+        self.commands = 0
+        self.lag = 0.0
+        self._states = session.declare_publisher(self.keys.joint_states)
+        self._truth = session.declare_publisher(self.keys.truth)
+        self._observations = session.declare_publisher(self.keys.observations)
+        self._status = session.declare_publisher(self.keys.status)
+        name = str(self.robot).rsplit("/", 1)[-1]
+        self._commands = session.declare_subscriber(self.keys.commands(name), self._on_command)
+        self._stop = threading.Event()
+
+    def _wait_for(self, robot: Path, objects: Sequence[PathLike] | None, timeout: float) -> None:
+        wanted = [robot, *(Path(o) for o in objects or ())]
+        deadline = time.monotonic() + timeout
+        while not all(self.mirror.model.has(p) for p in wanted):
+            if time.monotonic() > deadline:
+                missing = [str(p) for p in wanted if not self.mirror.model.has(p)]
+                raise SimulationError(
+                    f"the server's model has no {', '.join(missing)} after {timeout:g} s: "
+                    "upload it first (kineverse upload FILE --prefix NAME)"
+                )
+            time.sleep(0.05)
+
+    def _camera(self, camera: str | None) -> Path:
+        links = self.sim.link_poses([self.robot])
+        names = [camera] if camera else list(CAMERAS)
+        for n in names:
+            for candidate in (str(n), f"{self.robot}/links/{n}"):
+                if candidate in links:
+                    return Path(candidate)
+        raise SimulationError(
+            f"camera link {camera or ' or '.join(CAMERAS)} not found in {self.robot}: "
+            "name one with --camera LINK"
+        )
+
+    # -- network -------------------------------------------------------------------------------
+    def _on_command(self, sample: Any) -> None:
+        try:
+            values = read_command(sample.payload.to_bytes())
+        except Exception as exc:
+            warnings.warn(f"ignoring a malformed command: {exc}", RuntimeWarning, stacklevel=2)
+            return
+        with self._lock:
+            self._pending.update(values)
+            self.commands += 1
+
+    def publish(self) -> None:
+        """Joint states and ground truth now."""
+        sim = self.sim
+        q = sim.positions(self._published)
+        self._states.put(state_message(q, stamp=sim.time, velocities=sim.velocities(q)))
+        truth = sim.positions(p.name for p in sim.parts())
+        self._truth.put(state_message(truth, stamp=sim.time))
+
+    def observe(self) -> int:
+        """Publish one observation; returns the number of frames seen."""
+        poses = self.sim.link_poses(self.passive)
+        seen, sigma = self.observer.observe(self.sim.body_pose(self.camera), poses)
+        self._observations.put(
+            observation_message(seen, sigma, stamp=self.sim.time, camera=str(self.camera))
+        )
+        return len(seen)
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(
+        self,
+        duration: float | None = None,
+        *,
+        on_tick: Callable[[SimulatorNode], None] | None = None,
+    ) -> dict[str, Any]:
+        """Simulate until ``duration`` s of sim time (None: until :meth:`stop`); returns a
+        summary. ``on_tick`` is called after every joint-state period."""
+        sim = self.sim
+        period = 1.0 / self.rate
+        steps = max(1, round(period / sim.timestep))
+        next_observation = sim.time
+        wall0, sim0 = time.monotonic(), sim.time
+        ticks = 0
+        while not self._stop.is_set() and (duration is None or sim.time - sim0 < duration):
+            with self._lock:
+                pending, self._pending = self._pending, {}
+            if pending:
+                sim.command(pending)
+            sim.step(steps)
+            self.publish()
+            if sim.time + 1e-9 >= next_observation:
+                self.observe()
+                next_observation += 1.0 / self.observation_rate
+            ticks += 1
+            if on_tick is not None:
+                on_tick(self)
+            if ticks % round(self.rate) == 0:
+                self._status.put(self._status_message(wall0, sim0))
+            if self.realtime_factor > 0:
+                ahead = wall0 + (sim.time - sim0) / self.realtime_factor - time.monotonic()
+                self.lag = max(0.0, -ahead)
+                if ahead > 0:
+                    self._stop.wait(ahead)
+        wall = time.monotonic() - wall0
+        return {
+            "sim_time_s": round(sim.time - sim0, 3),
+            "wall_time_s": round(wall, 3),
+            "realtime_factor": round((sim.time - sim0) / wall, 3) if wall > 0 else None,
+            "commands": self.commands,
+            "openings": [o.__dict__ for o in self.openings],
+        }
+
+    def _status_message(self, wall0: float, sim0: float) -> str:
+        wall = time.monotonic() - wall0
+        return json.dumps(
+            {
+                "v": PROTOCOL_VERSION,
+                "stamp": self.sim.time,
+                "realtime_factor": (self.sim.time - sim0) / wall if wall > 0 else 0.0,
+                "commands": self.commands,
+            }
+        )
+
+    def stop(self) -> None:
+        """Make :meth:`run` return after its current step."""
+        self._stop.set()
+
+    def close(self) -> None:
+        self._stop.set()
+        for thing in (self._states, self._truth, self._observations, self._status, self._commands):
+            thing.undeclare()
+        self.mirror.close()

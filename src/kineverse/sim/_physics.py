@@ -1,0 +1,235 @@
+"""The MuJoCo simulation of a Kineverse model: robots velocity-controlled, mobile bases
+moved kinematically from their commands, passive objects moved only by contact forces."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ..model import Model, Path, PathLike
+from ._disturb import Opening, resolve_part
+from ._mjcf import BaseDrive, MjcfScene, SimJoint, SimulationError, build_mjcf
+
+__all__ = ["Simulation"]
+
+
+def _dof(name: str) -> str:
+    """A DoF name from a DoF path or a symbol name (``…__position``/``…__velocity``)."""
+    return name.rsplit("__", 1)[0] if "__" in name else name
+
+
+class Simulation:
+    """A physics simulation of the articulated objects of ``model``.
+
+    ``robots`` (object paths) get velocity-controlled joints (:meth:`command`); their base
+    joints (omni, diff drive) are integrated from the commands and set kinematically,
+    the way the original's base drivers did. All other objects are passive: their joints
+    are damped, limited and move only when something pushes them. Without a command for
+    ``command_timeout`` s of sim time every robot velocity goes to zero. Each velocity
+    actuator's gain is its joint's inertia at the start over ``response_time`` [s], so
+    every joint follows its command with that time constant (within its effort limit).
+    Extra keywords go to :func:`build_mjcf`.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        *,
+        robots: Sequence[PathLike] = (),
+        objects: Sequence[PathLike] | None = None,
+        command_timeout: float = 0.5,
+        response_time: float = 0.02,
+        **options: Any,
+    ) -> None:
+        self.scene: MjcfScene = build_mjcf(model, objects=objects, robots=robots, **options)
+        self.mj = mujoco.MjModel.from_xml_string(self.scene.xml, self.scene.assets)
+        self.data = mujoco.MjData(self.mj)
+        self.command_timeout = float(command_timeout)
+        self.joints: dict[str, SimJoint] = self.scene.joints
+        self.bases: dict[str, BaseDrive] = self.scene.bases
+        self.robots = self.scene.robots
+        self._qadr = {n: int(self.mj.joint(n).qposadr[0]) for n in self.joints}
+        self._vadr = {n: int(self.mj.joint(n).dofadr[0]) for n in self.joints}
+        self._actuator = {
+            n: int(self.mj.actuator(n).id) for n, j in self.joints.items() if j.actuated
+        }
+        mujoco.mj_setConst(self.mj, self.data)
+        for dof, act in self._actuator.items():  # kv = M_jj / τ: same response everywhere
+            kv = float(self.mj.dof_M0[self._vadr[dof]]) / response_time
+            self.mj.actuator_gainprm[act, 0] = kv
+            self.mj.actuator_biasprm[act, 2] = -kv
+        self._base_inputs = {i: b for b in self.bases.values() for i in b.inputs}
+        self._velocity: dict[str, float] = {}
+        self._last_command = -np.inf
+        self._base_pose = {b.joint: np.zeros(3) for b in self.bases.values()}
+        self._base_velocity = {b.joint: np.zeros(3) for b in self.bases.values()}
+        self._openings: list[Opening] = []
+        self._active: list[tuple[Opening, float, float]] = []  # opening, start q, start t
+        self.commands_received = 0
+        self._warned: set[str] = set()
+        mujoco.mj_forward(self.mj, self.data)
+
+    # -- what is simulated -----------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.mj.opt.timestep)
+
+    def robot_dofs(self) -> list[str]:
+        """The robots' DoF names: joints (incl. mimic), base x, y, θ."""
+        return [n for n, j in self.joints.items() if j.object in self.robots]
+
+    def parts(self) -> list[SimJoint]:
+        """The passive objects' DoF."""
+        return [j for j in self.joints.values() if j.object not in self.robots]
+
+    # -- state ---------------------------------------------------------------------------------
+    def positions(self, names: Iterable[str] | None = None) -> dict[str, float]:
+        """q by DoF name (all DoF by default)."""
+        qpos = self.data.qpos
+        return {n: float(qpos[self._qadr[n]]) for n in (self.joints if names is None else names)}
+
+    def velocities(self, names: Iterable[str] | None = None) -> dict[str, float]:
+        qvel = self.data.qvel
+        return {n: float(qvel[self._vadr[n]]) for n in (self.joints if names is None else names)}
+
+    def set_positions(self, values: Mapping[str, float]) -> None:
+        """Set q of DoF (by DoF or symbol name) at rest, e.g. a robot's start pose."""
+        for name, value in values.items():
+            dof = self._known(_dof(name))
+            self.data.qpos[self._qadr[dof]] = float(value)
+            self.data.qvel[self._vadr[dof]] = 0.0
+            for b in self.bases.values():
+                if dof in b.dofs:
+                    self._base_pose[b.joint][b.dofs.index(dof)] = float(value)
+        for dof, (leader, multiplier, offset) in self.scene.mimics.items():
+            q = offset + multiplier * self.data.qpos[self._qadr[leader]]
+            self.data.qpos[self._qadr[dof]] = q
+        mujoco.mj_forward(self.mj, self.data)
+
+    def _known(self, dof: str) -> str:
+        if dof not in self.joints:
+            raise SimulationError(f"the simulation has no DoF {dof!r}")
+        return dof
+
+    def body_pose(self, path: PathLike) -> np.ndarray:
+        """T_world_body of a link (by its model path)."""
+        body = self.mj.body(str(Path(path)))
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[body.id].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[body.id]
+        return T
+
+    def link_poses(self, objects: Iterable[PathLike]) -> dict[str, np.ndarray]:
+        """T_world_link of every link of ``objects`` by link path."""
+        prefixes = tuple(f"{Path(o)}/links/" for o in objects)
+        out = {}
+        for i in range(1, self.mj.nbody):
+            name = self.mj.body(i).name
+            if name.startswith(prefixes):
+                T = np.eye(4)
+                T[:3, :3] = self.data.xmat[i].reshape(3, 3)
+                T[:3, 3] = self.data.xpos[i]
+                out[name] = T
+        return out
+
+    # -- commands ------------------------------------------------------------------------------
+    def command(self, velocities: Mapping[str, float]) -> None:
+        """Joint and base velocities by DoF (or velocity symbol) name; the robots' other
+        DoF keep their last command. Base inputs: omni ``<base>/x, y, theta`` in the
+        parent frame, diff drive ``<base>/wheel_left, wheel_right`` [rad/s]."""
+        for name, value in velocities.items():
+            dof = _dof(name)
+            if dof in self._actuator or dof in self._base_inputs:
+                if np.isfinite(value):
+                    self._velocity[dof] = float(value)
+            elif dof not in self._warned:
+                self._warned.add(dof)
+                warnings.warn(
+                    f"ignoring a command for {dof!r}: not a velocity-controlled DoF",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+        self._last_command = self.time
+        self.commands_received += 1
+
+    def _apply_commands(self) -> None:
+        if self.time - self._last_command > self.command_timeout:
+            self._velocity.clear()  # watchdog: no commands, no motion
+        ctrl = self.data.ctrl
+        ctrl[:] = 0.0
+        for dof, act in self._actuator.items():
+            v = self._velocity.get(dof, 0.0)
+            limit = self.joints[dof].velocity_limit
+            ctrl[act] = float(np.clip(v, -limit, limit)) if limit else v
+        dt = self.timestep
+        for b in self.bases.values():
+            pose, vel = self._base_pose[b.joint], self._base_velocity[b.joint]
+            vel[:] = self._base_twist(b, pose[2])
+            pose += vel * dt
+            for k, dof in enumerate(b.dofs):
+                self.data.qpos[self._qadr[dof]] = pose[k]
+                self.data.qvel[self._vadr[dof]] = vel[k]
+
+    def _base_twist(self, b: BaseDrive, theta: float) -> np.ndarray:
+        """(ẋ, ẏ, θ̇) in the parent frame, within the base's speed limits."""
+        if b.kind == "omni":
+            v = np.array([self._velocity.get(d, 0.0) for d in b.dofs])
+            speed = float(np.hypot(v[0], v[1]))
+            if b.linear_speed and speed > b.linear_speed:
+                v[:2] *= b.linear_speed / speed
+            if b.angular_speed:
+                v[2] = np.clip(v[2], -b.angular_speed, b.angular_speed)
+            return v
+        wl, wr = (self._velocity.get(i, 0.0) for i in b.inputs)
+        if b.wheel_speed:
+            wl, wr = np.clip([wl, wr], -b.wheel_speed, b.wheel_speed)
+        forward = b.wheel_radius / 2 * (wl + wr)
+        turn = b.wheel_radius / b.wheel_separation * (wr - wl)
+        return np.array([forward * np.cos(theta), forward * np.sin(theta), turn])
+
+    # -- disturbances --------------------------------------------------------------------------
+    def schedule(self, openings: Iterable[Opening]) -> list[Opening]:
+        """Open parts at given times; returns the openings with their parts resolved."""
+        parts = self.parts()
+        resolved = [Opening(resolve_part(o.part, parts).name, o.q, o.t, o.ramp) for o in openings]
+        self._openings = sorted(self._openings + resolved, key=lambda o: o.t)
+        return resolved
+
+    def _apply_openings(self) -> None:
+        t = self.time
+        while self._openings and self._openings[0].t <= t:
+            o = self._openings.pop(0)
+            self._active.append((o, float(self.data.qpos[self._qadr[o.part]]), t))
+        still = []
+        for o, q0, t0 in self._active:
+            s = 1.0 if o.ramp <= 0 else min(1.0, (t - t0) / o.ramp)
+            self.data.qpos[self._qadr[o.part]] = q0 + s * (o.q - q0)
+            self.data.qvel[self._vadr[o.part]] = 0.0 if s >= 1 else (o.q - q0) / o.ramp
+            if s < 1:
+                still.append((o, q0, t0))
+        self._active = still
+
+    # -- stepping ------------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advance by ``n`` physics steps."""
+        for _ in range(int(n)):
+            self._apply_openings()
+            self._apply_commands()
+            mujoco.mj_step(self.mj, self.data)
+        for b in self.bases.values():  # contacts never move a kinematic base
+            for k, dof in enumerate(b.dofs):
+                self.data.qpos[self._qadr[dof]] = self._base_pose[b.joint][k]
+        mujoco.mj_kinematics(self.mj, self.data)
+
+    def advance(self, seconds: float) -> None:
+        """Advance by ``seconds`` of sim time (whole steps)."""
+        self.step(max(1, round(seconds / self.timestep)))
