@@ -14,22 +14,27 @@ import kineverse.math as km
 import kineverse.model as kmodel
 import kineverse.motion as kmotion
 import kineverse.network as knet
-<<<<<<< HEAD
-import kineverse.viewer as kview
-=======
 import kineverse.sim as ksim
->>>>>>> bfe6931 (Simulator: MuJoCo scene generated from the served models (velocity-controlled robot, kinematic omni/diff-drive base, damped passive objects, mesh assets, per-object collision masks), pose observations with eq. 4.25 noise, scripted openings, offscreen rendering, kineverse sim)
+import kineverse.viewer as kview
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize(
     "module",
-<<<<<<< HEAD
-    [kineverse, km, kmodel, kkin, kgeo, kmotion, knet, kview, kineverse.errors, kineverse.assets],
-=======
-    [kineverse, km, kmodel, kkin, kgeo, kmotion, knet, ksim, kineverse.errors, kineverse.assets],
->>>>>>> bfe6931 (Simulator: MuJoCo scene generated from the served models (velocity-controlled robot, kinematic omni/diff-drive base, damped passive objects, mesh assets, per-object collision masks), pose observations with eq. 4.25 noise, scripted openings, offscreen rendering, kineverse sim)
+    [
+        kineverse,
+        km,
+        kmodel,
+        kkin,
+        kgeo,
+        kmotion,
+        knet,
+        ksim,
+        kview,
+        kineverse.errors,
+        kineverse.assets,
+    ],
 )
 def test_every_exported_name_exists(module):
     for name in module.__all__:
