@@ -12,7 +12,6 @@ import socket
 import sys
 import threading
 import time
-import warnings
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -130,64 +129,6 @@ class _Client:
     def __exit__(self, *_: Any) -> None:
         self.client.close()
         self.session.close()
-
-
-def _base_operations(args: argparse.Namespace, has_parent: bool) -> list[Any]:
-    """The URDF's operations, with the root link connected to ``--parent`` by a base
-    joint if ``--base`` is given (inserted right after the root link is created)."""
-    from ..kinematics import (
-        DiffDriveJoint,
-        FixedJoint,
-        Frame,
-        OmniBaseJoint,
-        insert_joint,
-        load_urdf,
-    )
-    from ..model import Append, Create, Model, Path
-
-    scratch = Model()
-    parent = Path(args.parent)
-    if args.base != "none":  # the parent frame (if the server has it, it stands in locally)
-        scratch.append(f"create {parent}", Create(parent, Frame()))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        prefix = load_urdf(scratch, args.file, prefix=args.prefix)
-    for w in caught:
-        print(f"kineverse: warning: {w.message}", file=sys.stderr)
-    if args.base != "none":
-        obj = scratch.get(prefix)
-        root = prefix / "links" / obj.root
-        name = str(prefix / "joints" / args.base_name)
-        joint: Any
-        if args.base == "fixed":
-            joint = FixedJoint(name, parent, root)
-        elif args.base == "omni":
-            joint = OmniBaseJoint(name, parent, root)
-        else:
-            joint = DiffDriveJoint(
-                name,
-                parent,
-                root,
-                wheel_radius=args.wheel_radius,
-                wheel_separation=args.wheel_separation,
-            )
-        insert_joint(scratch, name, joint, after=f"create {root}")
-    ops = scratch.operations
-    if args.base != "none" and has_parent:
-        ops = ops[1:]  # the server's parent frame is used
-    return [Append(tag, op) for tag, op in ops]
-
-
-def run_upload(args: argparse.Namespace) -> int:
-    with _Client(args) as client:
-        has_parent = args.base != "none" and client.has(args.parent)
-        changes = _base_operations(args, has_parent)
-        version = client.submit(changes)
-    print(
-        json.dumps({"operations": len(changes), "version": version, "prefix": args.prefix}),
-        flush=True,
-    )
-    return 0
 
 
 def run_list(args: argparse.Namespace) -> int:
@@ -354,30 +295,9 @@ def add_commands(commands: Any) -> None:
     )
     serve.set_defaults(run=run_serve)
 
-    up = commands.add_parser(
-        "upload",
-        help="load a URDF into a running server",
-        description="Parse a URDF (or xacro) locally and submit its operations as one "
-        "atomic batch; optionally connect its root link to a parent frame by a base joint.",
-    )
-    up.add_argument("file", help="URDF or xacro file")
-    up.add_argument("--prefix", default=None, help="model path of the object (default: its name)")
-    up.add_argument(
-        "--base",
-        choices=("none", "fixed", "omni", "diff-drive"),
-        default="none",
-        help="base joint to the parent frame (default: %(default)s)",
-    )
-    up.add_argument(
-        "--parent", default="world", help="parent frame of the base joint (default: %(default)s)"
-    )
-    up.add_argument(
-        "--base-name", default="base", help="the base joint's name (default: %(default)s)"
-    )
-    up.add_argument("--wheel-radius", type=float, default=0.05, help="diff drive r [m]")
-    up.add_argument("--wheel-separation", type=float, default=0.4, help="diff drive L [m]")
-    _connection(up)
-    up.set_defaults(run=run_upload)
+    from ._upload import add_upload_command  # it builds on this module
+
+    add_upload_command(commands)
 
     ls = commands.add_parser(
         "list", help="list the server's model paths", description="List model paths."

@@ -6,6 +6,7 @@ import argparse
 import json
 import warnings
 from collections import Counter
+from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
@@ -16,13 +17,27 @@ from ..model import Model, Path, unescape_part
 
 
 def _packages(items: list[str]) -> dict[str, str]:
+    """``--package NAME=DIR`` values as a map; DIR must be a directory."""
     out = {}
     for item in items:
         name, sep, directory = item.partition("=")
         if not sep or not name or not directory:
             raise KineverseError(f"--package expects NAME=DIR, got {item!r}")
+        if not FilePath(directory).is_dir():
+            raise KineverseError(f"--package {item}: {directory!r} is not a directory")
         out[name] = directory
     return out
+
+
+def add_package_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--package",
+        action="append",
+        default=[],
+        metavar="NAME=DIR",
+        help="where package://NAME/ points (repeatable); otherwise ROS_PACKAGE_PATH, the "
+        "file's ancestors and the models shipped with Kineverse are searched",
+    )
 
 
 def _load(args: argparse.Namespace) -> tuple[Model, Path, list[str]]:
@@ -162,14 +177,7 @@ def add_commands(commands: Any) -> None:
     """Register ``inspect`` and ``fk`` on the top-level subparsers."""
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("file", help="URDF or xacro file")
-    common.add_argument(
-        "--package",
-        action="append",
-        default=[],
-        metavar="NAME=DIR",
-        help="where package://NAME/ points (repeatable); otherwise "
-        "ROS_PACKAGE_PATH and the file's ancestors are searched",
-    )
+    add_package_option(common)
     common.add_argument("--json", action="store_true", help="print JSON")
     inspect = commands.add_parser(
         "inspect",

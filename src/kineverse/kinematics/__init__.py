@@ -40,5 +40,7 @@ from ._urdf_read import parse_urdf as parse_urdf
 from ._urdf_read import urdf_operations as urdf_operations
 from ._urdf_write import to_urdf as to_urdf
 from ._urdf_write import urdf_type as urdf_type
+from ._wheels import WheelSetup as WheelSetup
+from ._wheels import find_wheels as find_wheels
 
 __all__ = [name for name in dir() if not name.startswith("_")]

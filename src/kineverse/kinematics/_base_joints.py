@@ -49,12 +49,20 @@ class DiffDriveJoint(Joint):
     (``symbol("wheel_left", 1)``, ``symbol("wheel_right", 1)``) as extra entries:
     ẋ = r/2 (ω_l + ω_r) cos θ, ẏ = r/2 (ω_l + ω_r) sin θ, θ̇ = r/L (ω_r − ω_l), with
     ``wheel_radius`` r and ``wheel_separation`` L [m]. ``wheel_speed`` [rad/s] bounds
-    both wheel velocities.
+    both wheel velocities. With ``wheel_joints`` (the model paths of the robot's own
+    (left, right) wheel joints, see :func:`find_wheels`) their velocities drive the base,
+    so commanding them also turns the wheel links.
     """
 
     wheel_radius: float = 0.05
     wheel_separation: float = 0.4
     wheel_speed: float | None = None
+    wheel_joints: tuple[str, str] | None = None
+
+    def __post_init__(self) -> None:
+        if self.wheel_joints is not None:
+            object.__setattr__(self, "wheel_joints", tuple(str(j) for j in self.wheel_joints))
+        super().__post_init__()
 
     def dofs(self) -> tuple[km.Symbol, ...]:
         return tuple(self.symbol(c) for c in ("x", "y", "theta"))
@@ -62,6 +70,8 @@ class DiffDriveJoint(Joint):
     @property
     def wheels(self) -> tuple[km.Symbol, km.Symbol]:
         """The (left, right) wheel velocity symbols."""
+        if self.wheel_joints is not None:
+            return km.Velocity(self.wheel_joints[0]), km.Velocity(self.wheel_joints[1])
         return self.symbol("wheel_left", 1), self.symbol("wheel_right", 1)
 
     def coordinates(self) -> tuple[km.Expr, km.Expr, km.Expr]:
