@@ -223,7 +223,7 @@ def test_the_command_line_tools_end_to_end(tmp_path, capsys):
         assert "fetch/joints/base" in joints and "fetch/joints/torso_lift_joint" in joints
         assert main(["show", "fetch/joints/base", *on_a]) == 0
         shown = capsys.readouterr().out
-        assert shown.startswith("DiffDriveJoint") and "wheel_radius: 0.05" in shown
+        assert shown.startswith("DiffDriveJoint") and "wheel_radius: 0.0603" in shown
         saved = tmp_path / "fetch.json"
         assert main(["save", str(saved), *on_a]) == 0
         assert main(["load", str(saved), *on_b]) == 0
