@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -12,6 +13,7 @@ from .._extras import install_hint
 from ..errors import KineverseError
 from ._network import add_commands as add_network_commands
 from ._system import add_commands as add_system_commands
+from ._tools import add_commands as add_tool_commands
 from ._urdf import add_commands
 from ._view import add_commands as add_view_commands
 
@@ -136,6 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     gal.set_defaults(run=_demo_gallery)
     add_commands(commands)
     add_network_commands(commands)
+    add_tool_commands(commands)
     add_view_commands(commands)
     add_system_commands(commands, demos)
     return parser
@@ -150,6 +153,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KineverseError as exc:
         print(f"kineverse: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # `kineverse ... | head`: the reader left; not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes stdout
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

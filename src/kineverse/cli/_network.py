@@ -148,7 +148,10 @@ def run_save(args: argparse.Namespace) -> int:
     with _Client(args) as client:
         request = {"paths": args.path} if args.path else {}
         doc = client.query(client.keys.history, request)["model"]
-    FilePath(args.file).write_text(json.dumps(doc))
+    try:
+        FilePath(args.file).write_text(json.dumps(doc))
+    except OSError as exc:
+        raise KineverseError(f"cannot write {args.file}: {exc.strerror or exc}") from None
     print(f"kineverse: saved {len(doc['operations'])} operations to {args.file}", file=sys.stderr)
     return 0
 

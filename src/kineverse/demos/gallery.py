@@ -19,7 +19,7 @@ import numpy as np
 from .. import assets
 from .. import math as km
 from .._extras import install_hint
-from ..errors import MissingExtraError
+from ..errors import KineverseError, MissingExtraError
 from ..kinematics import (
     BallJoint,
     Connect,
@@ -553,6 +553,12 @@ def render(
 def main(outdir: str | FilePath = "gallery", *, only: list[str] | None = None) -> dict:
     """Build, check and draw every example; write ``table_4_1.md``."""
     outdir = FilePath(outdir)
+    unknown = sorted(set(only or ()) - {ex.name for ex in EXAMPLES})
+    if unknown:
+        raise KineverseError(
+            f"no gallery example {', '.join(map(repr, unknown))}; there are: "
+            f"{', '.join(ex.name for ex in EXAMPLES)}"
+        )
     rows, results = [], {}
     for ex in EXAMPLES:
         if only and ex.name not in only:
