@@ -1,7 +1,7 @@
 """Fig. 4.11 of the thesis: a differential-drive base driven by constant wheel velocities.
 
 The base pose (x, y, θ) of a :class:`~kineverse.kinematics.DiffDriveJoint` carries
-augmented gradients with extra entries for the wheel velocities (DESIGN §4):
+augmented gradients with extra entries for the wheel velocities (docs/design.md §4):
 ∇x = {ẋ: 1, ω_l: r/2 cos θ, ω_r: r/2 cos θ}, ∇y likewise with sin θ,
 ∇θ = {θ̇: 1, ω_l: −r/L, ω_r: r/L}. The tangent of the pose is compiled once and integrated
 (classic Runge–Kutta, 4th order) for each wheel command, from the origin.

@@ -1,5 +1,5 @@
 """The kinematics layer: frames, rigid bodies, joints of every kind, URDF in and out, and
-compiled forward kinematics (DESIGN §4). Depends on the math and model layers."""
+compiled forward kinematics (docs/design.md §4). Depends on the math and model layers."""
 
 from ._base_joints import DiffDriveJoint as DiffDriveJoint
 from ._base_joints import OmniBaseJoint as OmniBaseJoint

@@ -1,6 +1,6 @@
 """URDF import: parse, validate completely, then build the model from tagged operations.
 
-Tags (DESIGN §4): ``create <prefix>`` (the articulated object), ``create
+Tags (docs/design.md §4): ``create <prefix>`` (the articulated object), ``create
 <prefix>/links/<link>``, ``create <prefix>/joints/<joint>`` and ``connect <parent link
 path> <child link path>``, in breadth-first order from the root link, so that a user can
 insert operations among them (e.g. connect the root link to ``world`` right after

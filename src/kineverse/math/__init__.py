@@ -1,5 +1,5 @@
 """The math layer: typed symbols, expressions with augmented gradients, differentiable
-logic, spatial types, compilation and serialization (DESIGN §2).
+logic, spatial types, compilation and serialization (docs/design.md §2).
 
 It depends on casadi and numpy only.
 """
@@ -54,6 +54,8 @@ from ._logic import logic_and as logic_and
 from ._logic import logic_not as logic_not
 from ._logic import logic_or as logic_or
 from ._logic import lt as lt
+from ._pretty import Gradient as Gradient
+from ._pretty import pretty as pretty
 from ._serialize import MAX_DEPTH as MAX_DEPTH
 from ._serialize import MAX_ELEMENTS as MAX_ELEMENTS
 from ._serialize import MAX_INT as MAX_INT

@@ -27,6 +27,7 @@ import casadi as ca
 
 from ..errors import ShapeError, SymbolError
 from ._expr import CustomNode, Expr, ExprLike, Nodes, _make, _merge, _unwrap, as_expr
+from ._pretty import Gradient
 from ._symbols import Symbol, symbol_from_sx
 
 __all__ = ["augment", "free_symbols", "gradient", "jacobian", "subs", "tangent"]
@@ -90,7 +91,7 @@ def _compute_gradient(e: Expr) -> dict[Symbol, Expr]:
         for key, entry in _node_gradient(node).items():
             term = col * entry
             result[key] = result[key] + term if key in result else term
-    return {k: result[k] for k in sorted(result, key=_sort_key)}
+    return Gradient({k: result[k] for k in sorted(result, key=_sort_key)})
 
 
 def gradient(e: ExprLike) -> dict[Symbol, Expr]:

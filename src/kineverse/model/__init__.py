@@ -1,5 +1,5 @@
 """The model layer: paths, the data tree, constraints, events, operations and their
-history (DESIGN §3). Depends on the math layer only."""
+history (docs/design.md §3). Depends on the math layer only."""
 
 from ._codec import Decoder as Decoder
 from ._codec import Encoder as Encoder

@@ -1,5 +1,5 @@
 """The motion layer: the QP controller, the integrator and recorders, lock exploration,
-the pushing contact model and controller (DESIGN §5). Needs daqp (and matplotlib for
+the pushing contact model and controller (docs/design.md §5). Needs daqp (and matplotlib for
 plots; coal for pushing)."""
 
 from ._contact import ContactModel as ContactModel

@@ -1,4 +1,4 @@
-"""The network layer: a model server and clients over Eclipse Zenoh (DESIGN §6).
+"""The network layer: a model server and clients over Eclipse Zenoh (docs/design.md §6).
 Needs the ``network`` extra (eclipse-zenoh). See docs/protocol.md."""
 
 from .._extras import require as _require
