@@ -73,4 +73,4 @@ def test_the_all_extra_holds_every_other_runtime_extra():
     (entry,) = extras["all"]
     named = set(entry.split("[", 1)[1].rstrip("]").split(","))
     assert entry.startswith(meta["name"] + "[")
-    assert named == set(extras) - {"all", "test"}
+    assert named == set(extras) - {"all", "test", "docs"}
