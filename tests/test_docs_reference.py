@@ -19,3 +19,21 @@ def test_every_public_package_is_in_the_api_reference():
             f"add docs/api/{name}.md ('::: kineverse.{name}') and a nav entry in mkdocs.yml"
         )
         assert f"api/{name}.md" in nav, f"add api/{name}.md to the nav of mkdocs.yml"
+
+
+def test_the_api_reference_builds_without_warnings(tmp_path):
+    """What CI runs (`mkdocs build --strict`): a docstring griffe cannot read fails here."""
+    import subprocess
+    import sys
+
+    import pytest
+
+    pytest.importorskip("mkdocstrings")
+    result = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
