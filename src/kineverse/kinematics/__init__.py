@@ -3,6 +3,7 @@ compiled forward kinematics (docs/design.md §4). Depends on the math and model 
 
 from ._base_joints import DiffDriveJoint as DiffDriveJoint
 from ._base_joints import OmniBaseJoint as OmniBaseJoint
+from ._confine import confine_meshes as confine_meshes
 from ._connect import Connect as Connect
 from ._connect import bodies_moving_with as bodies_moving_with
 from ._connect import frame_pose as frame_pose

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path as FilePath
 from urllib.parse import unquote, urlparse
 
-from ..assets import ROOT as ASSETS
+from ..errors import UrdfError
 
 __all__ = ["PackageResolver"]
 
@@ -18,18 +18,27 @@ class PackageResolver:
     Search order: the explicit ``packages`` map (package name → directory), then every
     directory on ``ROS_PACKAGE_PATH`` (a directory named ``<pkg>`` or holding one, at most
     two levels deep), then the ancestors of the URDF file (``.../<pkg>/urdf/robot.urdf``,
-    or a directory beside them named ``<pkg>``), then the packages shipped with Kineverse
-    (:mod:`kineverse.assets`: ``iai_kitchen``, ``fetch_description``, ...).
-    ``package:///a/b`` (no package name) is looked up as ``a/b`` under those roots.
+    or a directory beside them named ``<pkg>``). ``package:///a/b`` (no package name) is
+    looked up as ``a/b`` under those roots.
+
+    ``confined=True`` (for URDFs and models that arrive over the network): the roots are
+    only the ``packages`` directories, ``ROS_PACKAGE_PATH`` and ``base_dir`` (no ancestors);
+    a ``package://`` file must lie inside its package, every other path inside a root,
+    after resolving ``..`` and symbolic links. ``/etc/passwd``, ``../../x``,
+    ``file:///etc/shadow``, ``package:///etc/passwd`` and ``package://p/../../x`` raise
+    :class:`~kineverse.errors.UrdfError` instead of resolving.
     """
 
     def __init__(
         self,
         packages: Mapping[str, str | os.PathLike[str]] | None = None,
         base_dir: str | os.PathLike[str] | None = None,
+        *,
+        confined: bool = False,
     ) -> None:
         self.packages = {k: FilePath(v) for k, v in (packages or {}).items()}
         self.base_dir = FilePath(base_dir) if base_dir is not None else None
+        self.confined = confined
         self._cache: dict[str, FilePath | None] = {}
 
     def package_dir(self, name: str) -> FilePath | None:
@@ -40,41 +49,67 @@ class PackageResolver:
         return self._cache[name]
 
     def _search(self, name: str) -> FilePath | None:
-        for root in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
-            base = FilePath(root)
+        for base in _ros_package_path():
             candidates = [base] if base.name == name else []
             candidates += [base / name, *(d / name for d in _subdirs(base))]
             for c in candidates:
-                if c.is_dir():
+                if _is_dir(c):
                     return c
-        if self.base_dir is not None:
+        if self.base_dir is not None and not self.confined:
             for ancestor in [self.base_dir, *self.base_dir.parents]:
                 if ancestor.name == name:
                     return ancestor
-                if (ancestor / name).is_dir():
+                if _is_dir(ancestor / name):
                     return ancestor / name
-        shipped = ASSETS / name
-        if name and not name.startswith((".", "_")) and shipped.is_dir():
-            return shipped
         return None  # a 'package://' of an unknown package resolves to None
 
-    def _roots(self) -> list[FilePath]:
-        roots = [FilePath(r) for r in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if r]
+    def roots(self) -> list[FilePath]:
+        """The directories searched for ``package:///a/b`` (and, confined, the only places
+        a mesh may be)."""
+        roots = _ros_package_path()
+        if self.confined:
+            return [*self.packages.values(), *roots] + (
+                [self.base_dir] if self.base_dir is not None else []
+            )
         if self.base_dir is not None:
             roots += [self.base_dir, *self.base_dir.parents]
-        return [*roots, ASSETS]
+        return roots
 
     def _under_roots(self, inner: str) -> FilePath | None:
-        for root in self._roots():
+        for root in self.roots():
             if (root / inner).exists():
                 return root / inner
         return None
 
     def resolve(self, uri: str) -> FilePath | None:
         """The absolute local path of ``uri`` (None if its package is unknown); existence
-        unchecked."""
+        unchecked.
+
+        Raises:
+            UrdfError: confined, and ``uri`` points outside the package roots.
+        """
         path = self._resolve(uri)
-        return None if path is None else FilePath(os.path.abspath(path))
+        if path is None:
+            return None
+        if not self.confined:
+            return FilePath(os.path.abspath(path))
+        real = FilePath(os.path.realpath(path))
+        inside = self._package_of(uri)
+        allowed = [inside] if inside is not None else self.roots()
+        if not any(_within(real, root) for root in allowed):
+            where = "its package " + str(inside) if inside is not None else "the package roots"
+            raise UrdfError(
+                f"mesh {uri[:200]!r} resolves to {str(real)[:200]}, outside {where}; a model "
+                "from the network may only use files inside the configured packages "
+                "(packages= or ROS_PACKAGE_PATH)"
+            )
+        return real
+
+    def _package_of(self, uri: str) -> FilePath | None:
+        if uri.startswith("package://"):
+            name = uri[len("package://") :].partition("/")[0]
+            return self.package_dir(name) if name else None
+        return None
 
     def _resolve(self, uri: str) -> FilePath | None:
         if uri.startswith("package://"):
@@ -90,6 +125,21 @@ class PackageResolver:
         if not path.is_absolute() and self.base_dir is not None:
             path = self.base_dir / path
         return path
+
+
+def _within(path: FilePath, root: FilePath) -> bool:
+    return path.is_relative_to(os.path.realpath(root))
+
+
+def _ros_package_path() -> list[FilePath]:
+    return [FilePath(r) for r in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if r]
+
+
+def _is_dir(path: FilePath) -> bool:
+    try:
+        return path.is_dir()
+    except (OSError, ValueError):
+        return False
 
 
 def _subdirs(base: FilePath) -> list[FilePath]:

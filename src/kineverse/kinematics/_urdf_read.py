@@ -16,13 +16,10 @@ import xml.etree.ElementTree as ET
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
 
-from .. import math as km
-from .._extras import install_hint
 from ..errors import GeometryError, KineverseError, UrdfError
 from ..model import Append, Change, Create, Model, Path, escape_part
 from ._connect import Connect
@@ -39,10 +36,15 @@ from ._joints import (
 )
 from ._packages import PackageResolver
 from ._types import ArticulatedObject, Box, Cylinder, Inertial, Mesh, RigidBody, Shape, Sphere
+from ._urdf_text import floats as _floats
+from ._urdf_text import is_file, read_urdf_text, xml_text
+from ._urdf_text import number as _number
+from ._urdf_text import origin as _origin
 
 __all__ = ["UrdfRobot", "load_urdf", "parse_urdf", "read_urdf_text", "urdf_operations"]
 
 _JOINT_TYPES = {"fixed", "revolute", "continuous", "prismatic", "floating", "planar"}
+_ONE_DOF = ("revolute", "continuous", "prismatic")  # the joint types that can mimic
 
 
 @dataclass
@@ -65,36 +67,6 @@ class UrdfRobot:
     root: str
     links: dict[str, RigidBody] = field(default_factory=dict)
     joints: list[_JointSpec] = field(default_factory=list)  # breadth-first from the root
-
-
-def _floats(
-    text: str | None, n: int, where: str, default: tuple[float, ...] | None = None
-) -> tuple[float, ...]:
-    if text is None:
-        if default is None:
-            raise UrdfError(f"{where}: missing", element=where)
-        return default
-    try:
-        values = tuple(float(v) for v in text.split())
-    except ValueError:
-        values = ()
-    if len(values) != n or not all(np.isfinite(values)):
-        raise UrdfError(f"{where}: {text!r} is not {n} finite number(s)", element=where)
-    return values
-
-
-def _number(el: ET.Element | None, attr: str, where: str) -> float | None:
-    if el is None or el.get(attr) is None:
-        return None
-    return _floats(el.get(attr), 1, f"{where} {attr}")[0]
-
-
-def _origin(el: ET.Element | None, where: str) -> np.ndarray:
-    if el is None:
-        return np.eye(4)
-    xyz = _floats(el.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0))
-    rpy = _floats(el.get("rpy"), 3, f"{where} <origin rpy>", (0.0, 0.0, 0.0))
-    return np.asarray(km.translation(*xyz) @ km.rpy(*rpy))
 
 
 class _Reader:
@@ -123,11 +95,20 @@ class _Reader:
             if not uri:
                 raise UrdfError(f"{where}: <mesh> has no filename", element=where)
             scale = _floats(g.get("scale"), 3, f"{where} <mesh scale>", (1.0, 1.0, 1.0))
-            path = self.resolver.resolve(uri)
-            if path is None or not path.is_file():
+            if 0.0 in scale:
+                raise UrdfError(
+                    f"{where}: <mesh scale> {g.get('scale')!r} has a zero factor (the mesh would "
+                    "be flat); use 1 to keep an axis, -1 to mirror it",
+                    element=where,
+                )
+            try:
+                path = self.resolver.resolve(uri)
+            except UrdfError as exc:  # outside the package roots of a confined resolver
+                raise UrdfError(f"{where}: {exc}", element=where) from None
+            if path is None or not is_file(path):
                 message = (
-                    f"{where}: mesh file {uri!r} not found"
-                    + ("" if path is None else f" (looked at {path})")
+                    f"{where}: mesh file {uri[:300]!r} not found"
+                    + ("" if path is None else f" (looked at {str(path)[:300]})")
                     + "; set ROS_PACKAGE_PATH or pass packages={name: dir}"
                 )
                 if collision or self.strict_meshes:
@@ -158,15 +139,17 @@ class _Reader:
         ie = el.find("inertial")
         if ie is not None:
             at = f"{where} <inertial>"
-            mass = _number(ie.find("mass"), "value", at) or 0.0
+            mass = _number(ie.find("mass"), "value", f"{at} <mass>") or 0.0
             ine = ie.find("inertia")
             inertia = (
                 tuple(
-                    _number(ine, k, at) or 0.0 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+                    _number(ine, k, f"{at} <inertia>") or 0.0
+                    for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
                 )
                 if ine is not None
                 else (0.0,) * 6
             )
+            _check_inertia(mass, inertia, at)
             inertial = Inertial(mass, _origin(ie.find("origin"), at), inertia)  # type: ignore[arg-type]
         visuals = self.shapes(el, "visual", where)
         collisions = self.shapes(el, "collision", where)
@@ -192,11 +175,8 @@ class _Reader:
             f"{where} <axis xyz>",
             (0.0, 0.0, 1.0) if jtype == "planar" else (1.0, 0.0, 0.0),
         )
-        if (
-            jtype in ("revolute", "continuous", "prismatic", "planar")
-            and np.linalg.norm(axis) < 1e-12
-        ):
-            raise UrdfError(f"{where}: <axis xyz> must not be zero", element=where)
+        if jtype in ("revolute", "continuous", "prismatic", "planar"):
+            axis = _unit_axis(axis, where)
         lim, safety = el.find("limit"), el.find("safety_controller")
         limits = Limits(
             lower=_number(lim, "lower", f"{where} <limit>") if jtype != "continuous" else None,
@@ -206,15 +186,21 @@ class _Reader:
             soft_lower=_number(safety, "soft_lower_limit", f"{where} <safety_controller>"),
             soft_upper=_number(safety, "soft_upper_limit", f"{where} <safety_controller>"),
         )
-        if limits.lower is not None and limits.upper is not None and limits.lower > limits.upper:
-            raise UrdfError(
-                f"{where}: <limit> lower {limits.lower} > upper {limits.upper}", element=where
-            )
+        _check_limits(limits, where)
         mimic = None
         me = el.find("mimic")
         if me is not None:
             if not me.get("joint"):
                 raise UrdfError(f"{where}: <mimic> needs joint=...", element=where)
+            if jtype not in _ONE_DOF:  # urdfdom ignores it too (Talos' grippers have one)
+                warnings.warn(
+                    f"{where}: <mimic> on a {jtype} joint is ignored; only "
+                    f"{', '.join(_ONE_DOF)} joints have one position to follow",
+                    RuntimeWarning,
+                    stacklevel=4,
+                )
+                me = None
+        if me is not None:
             mult = _number(me, "multiplier", f"{where} <mimic>")
             off = _number(me, "offset", f"{where} <mimic>")
             mimic = (
@@ -234,29 +220,79 @@ class _Reader:
         )
 
 
+def _unit_axis(axis: tuple[float, ...], where: str) -> tuple[float, ...]:
+    """``axis`` normalised without overflow (``1e308 1e308 1e308`` is a direction too)."""
+    big = max(abs(a) for a in axis)
+    if big < 1e-12:
+        raise UrdfError(f"{where} <axis xyz>: must not be zero", element=where)
+    scaled = np.asarray(axis) / big
+    return tuple(float(a) for a in scaled / np.linalg.norm(scaled))
+
+
+def _check_limits(limits: Limits, where: str) -> None:
+    for name in ("velocity", "effort"):
+        value = getattr(limits, name)
+        if value is not None and value < 0:
+            raise UrdfError(
+                f"{where} <limit>: {name} {value} is negative; it is a magnitude "
+                f"(|q̇| ≤ velocity, |τ| ≤ effort)",
+                element=where,
+            )
+    for tag, lo, hi, names in (
+        ("<limit>", limits.lower, limits.upper, "lower/upper"),
+        ("<safety_controller>", limits.soft_lower, limits.soft_upper, "soft_lower/soft_upper"),
+    ):
+        if lo is not None and hi is not None and lo > hi:
+            raise UrdfError(f"{where} {tag}: {names} limits cross ({lo} > {hi})", element=where)
+
+
+def _check_inertia(mass: float, inertia: tuple[float, ...], where: str) -> None:
+    """Negative mass or moments of inertia are errors (beyond rounding). Inertia matrices
+    that are not positive semi-definite are left alone: TIAGo's and iCub's URDFs have them."""
+    if mass < 0:
+        raise UrdfError(f"{where} <mass>: mass {mass} is negative", element=where)
+    moments = (("ixx", inertia[0]), ("iyy", inertia[3]), ("izz", inertia[5]))
+    rounding = 1e-15 + 1e-9 * max(abs(v) for _, v in moments)  # iCub: ixx = -5.4e-20
+    for name, value in moments:
+        if value < -rounding:
+            raise UrdfError(
+                f"{where} <inertia>: {name} = {value} is a negative moment of inertia",
+                element=where,
+            )
+
+
 def parse_urdf(
-    text: str,
+    text: str | bytes,
     *,
     base_dir: str | os.PathLike[str] | None = None,
     packages: Mapping[str, str | os.PathLike[str]] | None = None,
     copy_visuals_to_collisions: bool = False,
     strict_meshes: bool = False,
+    confine_meshes: bool = False,
 ) -> UrdfRobot:
-    """Parse and validate URDF text.
+    """Parse and validate URDF text (bytes: UTF-8).
+
+    ``confine_meshes``: resolve mesh URIs only inside the package roots (``packages``,
+    ``ROS_PACKAGE_PATH``, ``base_dir``); see :class:`PackageResolver`. Use it for URDFs
+    that arrive over the network.
 
     Raises:
         UrdfError: naming the element at fault (unknown parent link, loops, several roots,
-            duplicate names, bad numbers, unknown joint types, missing collision mesh
-            files — and missing visual meshes with ``strict_meshes``).
+            duplicate names, bad numbers, crossing or negative limits, negative mass or
+            inertia, unknown joint types, mimics of joints without one position, encodings
+            other than UTF-8, missing collision mesh files — and missing visual meshes with
+            ``strict_meshes``, meshes outside the roots with ``confine_meshes``).
     """
     try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
+        root = ET.fromstring(xml_text(text))
+    except (ET.ParseError, ValueError) as exc:
+        if isinstance(exc, UrdfError):
+            raise
         raise UrdfError(f"not well-formed XML: {exc}", element="document") from exc
     if root.tag != "robot":
         raise UrdfError(f"the root element is <{root.tag}>, expected <robot>", element="robot")
     name = root.get("name") or "robot"
-    reader = _Reader(PackageResolver(packages, base_dir), strict_meshes)
+    reader = _Reader(PackageResolver(packages, base_dir, confined=confine_meshes), strict_meshes)
     links: dict[str, RigidBody] = {}
     for el in root.findall("link"):
         lname = el.get("name") or ""
@@ -296,6 +332,13 @@ def parse_urdf(
                 stacklevel=3,
             )
             spec.mimic = None
+        elif spec.mimic is not None and specs[spec.mimic[0]].type not in _ONE_DOF:
+            where = f"joint {spec.name!r}"
+            raise UrdfError(
+                f"{where} <mimic>: mimics {spec.mimic[0]!r}, a "
+                f"{specs[spec.mimic[0]].type} joint without one position to follow",
+                element=where,
+            )
     roots = [n for n in links if n not in parent_of]
     if not links:
         return UrdfRobot(name, "", {}, [])
@@ -390,34 +433,15 @@ def urdf_operations(robot: UrdfRobot, prefix: Path) -> list[Change]:
     for spec in robot.joints:
         child, joint_path = _link(prefix, spec.child), _joint_path(prefix, spec.name)
         changes.append(Append(f"create {child}", Create(child, robot.links[spec.child])))
-        changes.append(
-            Append(f"create {joint_path}", Create(joint_path, _joint(spec, prefix, specs)))
-        )
+        try:
+            joint = _joint(spec, prefix, specs)
+        except KineverseError as exc:  # the joint type's own validation
+            where = f"joint {spec.name!r}"
+            raise UrdfError(f"{where}: {exc}", element=where) from exc
+        changes.append(Append(f"create {joint_path}", Create(joint_path, joint)))
         parent = _link(prefix, spec.parent)
         changes.append(Append(f"connect {parent} {child}", Connect(joint_path, parent, child)))
     return changes
-
-
-def read_urdf_text(source: str | os.PathLike[str]) -> tuple[str, FilePath | None]:
-    """The URDF text of a file, a xacro file or a string, and the file's directory."""
-    if isinstance(source, str) and source.lstrip().startswith("<"):
-        return source, None
-    path = FilePath(source)
-    if not path.is_file():
-        raise UrdfError(f"no such URDF file: {path}", element="document")
-    if path.suffix == ".xacro" or path.name.endswith(".urdf.xacro"):
-        try:
-            from xacrodoc import XacroDoc
-        except ImportError as exc:  # pragma: no cover - depends on the installation
-            raise UrdfError(
-                f"reading xacro files needs xacrodoc: {install_hint('urdf')}",
-                element="document",
-            ) from exc
-        try:
-            return XacroDoc.from_file(str(path)).to_urdf_string(), path.parent
-        except Exception as exc:
-            raise UrdfError(f"xacro {path}: {exc}", element="document") from exc
-    return path.read_text(), path.parent
 
 
 def load_urdf(
@@ -428,14 +452,18 @@ def load_urdf(
     packages: Mapping[str, str | os.PathLike[str]] | None = None,
     copy_visuals_to_collisions: bool = False,
     strict_meshes: bool = False,
+    confine_meshes: bool = False,
     base_dir: str | os.PathLike[str] | None = None,
 ) -> Path:
     """Load a URDF (file, xacro file or XML string) into ``model`` under ``prefix``.
 
     ``prefix`` defaults to the robot's name. Relative mesh paths and package lookups start
     from the file's directory, or ``base_dir`` for a string. Missing visual meshes warn
-    (``strict_meshes`` makes them errors); missing collision meshes are errors. Returns
-    the path of the articulated object.
+    (``strict_meshes`` makes them errors); missing collision meshes are errors.
+    ``confine_meshes`` resolves mesh URIs only inside the package roots (``packages``,
+    ``ROS_PACKAGE_PATH``, the file's directory): for URDFs from the network; a user's own
+    files load with the default (absolute paths and ``file://`` allowed). Returns the path
+    of the articulated object.
 
     Raises:
         UrdfError: the document is malformed (the model is unchanged).
@@ -448,6 +476,7 @@ def load_urdf(
         packages=packages,
         copy_visuals_to_collisions=copy_visuals_to_collisions,
         strict_meshes=strict_meshes,
+        confine_meshes=confine_meshes,
     )
     try:
         path = Path(prefix) if prefix is not None else Path(escape_part(robot.name))
