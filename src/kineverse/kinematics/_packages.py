@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path as FilePath
 from urllib.parse import unquote, urlparse
 
+from ..assets import ROOT as ASSETS
 from ..errors import UrdfError
 
 __all__ = ["PackageResolver"]
@@ -18,11 +19,13 @@ class PackageResolver:
     Search order: the explicit ``packages`` map (package name → directory), then every
     directory on ``ROS_PACKAGE_PATH`` (a directory named ``<pkg>`` or holding one, at most
     two levels deep), then the ancestors of the URDF file (``.../<pkg>/urdf/robot.urdf``,
-    or a directory beside them named ``<pkg>``). ``package:///a/b`` (no package name) is
-    looked up as ``a/b`` under those roots.
+    or a directory beside them named ``<pkg>``), then the packages shipped with Kineverse
+    (:mod:`kineverse.assets`: ``iai_kitchen``, ``fetch_description``, ...).
+    ``package:///a/b`` (no package name) is looked up as ``a/b`` under those roots.
 
     ``confined=True`` (for URDFs and models that arrive over the network): the roots are
-    only the ``packages`` directories, ``ROS_PACKAGE_PATH`` and ``base_dir`` (no ancestors);
+    only the ``packages`` directories, ``ROS_PACKAGE_PATH``, ``base_dir`` and the shipped
+    packages (no ancestors);
     a ``package://`` file must lie inside its package, every other path inside a root,
     after resolving ``..`` and symbolic links. ``/etc/passwd``, ``../../x``,
     ``file:///etc/shadow``, ``package:///etc/passwd`` and ``package://p/../../x`` raise
@@ -61,6 +64,9 @@ class PackageResolver:
                     return ancestor
                 if _is_dir(ancestor / name):
                     return ancestor / name
+        shipped = ASSETS / name
+        if name and not name.startswith((".", "_")) and _is_dir(shipped):
+            return shipped
         return None  # a 'package://' of an unknown package resolves to None
 
     def roots(self) -> list[FilePath]:
@@ -68,17 +74,20 @@ class PackageResolver:
         a mesh may be)."""
         roots = _ros_package_path()
         if self.confined:
-            return [*self.packages.values(), *roots] + (
-                [self.base_dir] if self.base_dir is not None else []
-            )
-        if self.base_dir is not None:
+            roots = [*self.packages.values(), *roots]
+            if self.base_dir is not None:
+                roots.append(self.base_dir)
+        elif self.base_dir is not None:
             roots += [self.base_dir, *self.base_dir.parents]
-        return roots
+        return [*roots, ASSETS]
 
     def _under_roots(self, inner: str) -> FilePath | None:
         for root in self.roots():
-            if (root / inner).exists():
-                return root / inner
+            try:
+                if (root / inner).exists():
+                    return root / inner
+            except (OSError, ValueError):  # a name too long, a NUL byte
+                continue
         return None
 
     def resolve(self, uri: str) -> FilePath | None:
