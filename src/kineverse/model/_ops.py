@@ -7,8 +7,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from .. import math as km
-from ..errors import OperationError, SerializationError
+from ..errors import LimitError, OperationError, SerializationError
 from ._constraint import Constraint
 from ._operation import Operation, Output, operation_type
 from ._path import Path
@@ -125,14 +127,71 @@ class RemoveConstraint(Remove):
             raise OperationError(f"cannot remove constraint {self.path}: there is none")
 
 
+#: Integer results of ``Apply`` functions fit 64 bits (what the wire and the file formats
+#: carry); a bigger one is refused with a LimitError before it is computed.
+INT_BITS = 64
+
+
+def _elements(shape: tuple[int, ...]) -> int:
+    n = 1
+    for k in shape:
+        n *= int(k)
+    return n
+
+
+def _check_size(name: str, args: tuple[Any, ...]) -> None:
+    """Refuse what would take too long or too much memory, before computing it: integer
+    results beyond :data:`INT_BITS`, arrays beyond ``MAX_ELEMENTS`` numbers."""
+    ints = [a for a in args if isinstance(a, int) and not isinstance(a, bool)]
+    if name == "pow" and len(ints) == 2 and ints[1] > 0:
+        bits = (ints[0].bit_length() - 1) * ints[1] if abs(ints[0]) > 1 else 0
+        if bits >= INT_BITS:
+            raise LimitError(
+                f"pow({ints[0]}, {ints[1]}) has about {bits} bits, more than int_bits = "
+                f"{INT_BITS}; use floats",
+                limit="int_bits",
+                value=bits,
+            )
+    shapes = [tuple(a.shape) for a in args if hasattr(a, "shape")]
+    if not shapes:
+        return
+    if name == "matmul" and len(shapes) == 2 and shapes[0] and shapes[1]:
+        count = _elements(shapes[0][:-1]) * _elements(shapes[1][1:])
+    else:
+        try:
+            count = _elements(np.broadcast_shapes(*shapes))
+        except ValueError:
+            return  # shapes that do not fit: the function itself says so
+    if count > km.MAX_ELEMENTS:
+        raise LimitError(
+            f"{name} would make {count} elements, more than MAX_ELEMENTS = {km.MAX_ELEMENTS}",
+            limit="MAX_ELEMENTS",
+            value=count,
+        )
+
+
+def _checked(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    def run(*args: Any) -> Any:
+        _check_size(name, args)
+        out = fn(*args)
+        if isinstance(out, int) and out.bit_length() >= INT_BITS:
+            raise LimitError(
+                f"{name} gives an integer of {out.bit_length()} bits, more than int_bits = "
+                f"{INT_BITS}; use floats",
+                limit="int_bits",
+                value=out.bit_length(),
+            )
+        return out
+
+    run.__name__ = run.__qualname__ = name
+    return run
+
+
 _FUNCTIONS: dict[str, Callable[..., Any]] = {
-    "add": operator.add,
-    "sub": operator.sub,
-    "mul": operator.mul,
-    "truediv": operator.truediv,
-    "pow": operator.pow,
-    "neg": operator.neg,
-    "matmul": operator.matmul,
+    **{
+        n: _checked(n, getattr(operator, n))
+        for n in ("add", "sub", "mul", "truediv", "pow", "neg", "matmul")
+    },
     "identity": lambda x: x,
     **{
         n: getattr(km, n)

@@ -16,6 +16,8 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+import zenoh
+
 from .. import math as km
 from ..errors import KineverseError
 from ..model import (
@@ -46,6 +48,9 @@ from ._protocol import (
 )
 
 __all__ = ["ConflictError", "ModelClient", "OperationsClient", "ServerError"]
+
+#: every reply (the parts of a large answer share one key; Zenoh's default keeps one)
+_ALL = zenoh.ConsolidationMode.NONE
 
 #: The largest answer reassembled from parts (a malicious server cannot make a client
 #: hold more).
@@ -171,8 +176,6 @@ class _Peer:
         return sorted((d for d in mine if not d.get("resync")), key=lambda d: d["version"])
 
     def _on_liveliness(self, sample: Any) -> None:
-        import zenoh
-
         if sample.kind == zenoh.SampleKind.DELETE:
             self.connected = False  # the server is gone: keep the mirror, wait for it
         elif not self.connected:
@@ -210,7 +213,9 @@ class _Peer:
         while True:
             remaining = max(0.05, deadline - time.monotonic())
             asked = time.monotonic()
-            replies = list(self.session.get(key, payload=payload, timeout=remaining))
+            replies = list(
+                self.session.get(key, payload=payload, timeout=remaining, consolidation=_ALL)
+            )
             answer = _answer(replies)
             if answer is not None:
                 if not answer.get("ok"):

@@ -1,0 +1,157 @@
+"""What a request may cost: sizes of numbers and arrays, the time of a batch, reads that
+never wait behind a long write, typed errors naming the limit, snapshots larger than the
+message limit. Real Zenoh sessions on loopback."""
+
+import json
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from kineverse.errors import LimitError
+from kineverse.model import (
+    DEFAULT_REGISTRY,
+    Append,
+    Apply,
+    Model,
+    Operation,
+    Output,
+    Path,
+    Replace,
+    Set,
+    operation_type,
+)
+from kineverse.network import (
+    Limits,
+    ModelClient,
+    ModelServer,
+    OperationsClient,
+    ServerError,
+    encode_changes,
+)
+from test_network import net, wait_for  # noqa: F401 - the fixture
+
+GATE = threading.Event()
+REGISTRY = DEFAULT_REGISTRY.copy()
+
+
+@operation_type(registry=REGISTRY, name="test.Gate")
+@dataclass(frozen=True)
+class Gate(Operation):
+    """Writes 1 once the test opens the gate (a long write, made deterministic)."""
+
+    out: Output
+
+    def compute(self) -> int:
+        GATE.wait(20.0)
+        return 1
+
+
+@pytest.mark.parametrize(
+    "args, limit",
+    [
+        ((7, 10**7), "int_bits"),
+        ((2, 64), "int_bits"),
+        ((np.ones((1, 4000)), np.ones((4000, 1))), "MAX_ELEMENTS"),
+    ],
+    ids=["pow-7-10**7", "pow-2-64", "broadcast-16M"],
+)
+def test_apply_results_beyond_the_size_limits_are_refused_before_computing(args, limit):
+    fn = "pow" if isinstance(args[0], int) else "add"
+    model = Model()
+    with pytest.raises(Exception) as info:
+        model.change([Append("big", Apply("big", fn, args))])
+    assert isinstance(info.value.__cause__, LimitError) and info.value.__cause__.limit == limit
+    assert model.tags == []
+
+
+def test_a_costly_request_gets_a_limit_error_naming_the_limit(net):  # noqa: F811
+    server, _, cs, _, _ = net
+    client = ModelClient(cs, "test")
+    with pytest.raises(ServerError, match="int_bits"):
+        client.submit([Append("c", Apply("c", "pow", (7, 10**7)))])
+    assert client.submit([Append("d", Apply("d", "pow", (7, 20)))]) == 1
+    assert server.model.get("d") == 7**20
+
+
+def test_batch_limits_name_the_limit(net):  # noqa: F811
+    _, ss, cs, _, _ = net
+    limited = ModelServer(ss, "small", limits=Limits(batch_changes=3, batch_seconds=0.0))
+    try:
+        doc = encode_changes([Append(f"a{i}", Set(f"a{i}", i)) for i in range(4)], REGISTRY)
+        answer = json.loads(
+            next(
+                iter(cs.get(limited.keys.change, payload=json.dumps(doc), timeout=5.0))
+            ).ok.payload.to_bytes()
+        )
+        assert answer["error"]["type"] == "LimitError"
+        assert answer["error"]["limit"] == "batch_changes"
+        client = ModelClient(cs, "small")
+        with pytest.raises(ServerError, match="batch_seconds"):  # every batch takes > 0 s
+            client.submit([Append("a", Set("a", 1))])
+        assert limited.model.tags == [] and limited.model.version == 0
+    finally:
+        limited.close()
+
+
+def test_reads_do_not_wait_behind_a_long_write(net):  # noqa: F811
+    _, ss, cs, _, _ = net
+    server = ModelServer(ss, "gate", registry=REGISTRY)
+    writer = ModelClient(cs, "gate", registry=REGISTRY, timeout=20.0)
+    reader = ModelClient(cs, "gate", registry=REGISTRY, timeout=5.0)
+    writer.submit([Append("a", Set("a", 1))])
+    GATE.clear()
+    done = threading.Event()
+    thread = threading.Thread(
+        target=lambda: (writer.submit([Append("g", Gate("g"))], wait=False), done.set())
+    )
+    thread.start()
+    try:
+        assert wait_for(lambda: server._lock.locked(), timeout=5.0)  # the write is running
+        answer = reader.query(reader.keys.snapshot, {})  # answered meanwhile
+        assert answer["version"] == 1 and not done.is_set()
+        assert reader.paths() == [Path("a")]
+        history = reader.query(reader.keys.history, {})["model"]["operations"]
+        assert [op["tag"] for op in history] == ["a"]
+    finally:
+        GATE.set()
+        thread.join(timeout=20.0)
+        for c in (reader, writer):
+            c.close()
+        server.close()
+    assert done.is_set()
+
+
+def test_values_larger_than_the_message_limit_keep_the_world_joinable(net):  # noqa: F811
+    _, _, cs, _, _ = net
+    writer = ModelClient(cs, "test", timeout=60.0)
+    big = "x" * (9 * 1024 * 1024)  # each request under 16 MiB, the snapshot over it
+    writer.submit([Append("one", Set("one", big))])
+    writer.submit([Append("two", Set("two", big))])
+    late = ModelClient(cs, "test", timeout=60.0)
+    assert late.get("one") == big and late.get("two") == big
+    ops = OperationsClient(cs, "test", timeout=60.0)
+    assert ops.model.tags == ["one", "two"]
+    writer.submit([Append("small", Set("small", 1))])
+    assert wait_for(lambda: late.has("small") and "small" in ops.model.tags, timeout=20.0)
+    for c in (ops, late, writer):
+        c.close()
+
+
+def test_an_update_larger_than_the_message_limit_makes_mirrors_resync(net):  # noqa: F811
+    server, _, cs, _, _ = net
+    writer = ModelClient(cs, "test", timeout=60.0)
+    mirror = ModelClient(cs, "test", timeout=60.0)
+    ops = OperationsClient(cs, "test", timeout=60.0)
+    half = "y" * (9 * 1024 * 1024)
+    writer.submit([Append("root", Set("r", {"a": 0}))])
+    writer.submit([Append("a", Set("r/a", half))])
+    writer.submit([Append("b", Set("r/b", half))])
+    # a change of r itself: its update would carry both halves (> 16 MiB)
+    writer.submit([Replace("root", Set("r", {"a": 1}))])
+    assert wait_for(lambda: mirror.version == server.model.version, timeout=30.0)
+    assert mirror.get("r/a") == half and mirror.get("r/b") == half
+    assert wait_for(lambda: ops.model.version >= 1 and ops.version == server.model.version)
+    for c in (ops, mirror, writer):
+        c.close()
