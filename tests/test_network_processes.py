@@ -103,7 +103,9 @@ def test_sigkill_during_a_burst_loses_no_acknowledged_operation(tmp_path):
         def burst() -> None:
             for i in range(1000):
                 try:
-                    writer.submit([Append(f"op{i}", Set(f"k{i}", i))], wait=False)
+                    writer.submit(
+                        [Append(f"op{i}", Set(f"k{i}", i))], wait=False, request_id=f"burst-{i}"
+                    )
                 except Exception:
                     return  # the server is gone
                 acknowledged.append(f"op{i}")
@@ -123,6 +125,14 @@ def test_sigkill_during_a_burst_loses_no_acknowledged_operation(tmp_path):
         tags = check.model.tags
         assert tags[: len(acknowledged)] == acknowledged  # every acknowledged one, in order
         assert len(tags) <= len(acknowledged) + 1  # at most the one in flight besides
+        # the writer retries the one in flight with its id: applied exactly once
+        n = len(acknowledged)
+        writer.timeout = 20.0
+        writer.submit([Append(f"op{n}", Set(f"k{n}", n))], wait=False, request_id=f"burst-{n}")
+        again = OperationsClient(session, "burst", timeout=20.0)
+        tags = again.model.tags
+        again.close()
+        assert tags == [*acknowledged, f"op{n}"]
         # the clients resynchronised by themselves
         assert wait_for(lambda: ops_mirror.model.tags == tags, timeout=10.0)
         assert wait_for(lambda: mirror.version == check.version, timeout=10.0)

@@ -62,8 +62,8 @@ def test_two_read_modify_write_writers_lose_no_update(net):  # noqa: F811
     def increment(k, client, n=60):
         for _ in range(n):
             while True:
-                with client._lock:  # a consistent (value, version) pair of the mirror
-                    old, seen = client.get("counter"), client.version
+                seen = client.version  # the version first: the value is as new or newer
+                old = client.get("counter")
                 try:
                     client.submit(
                         [Replace("counter", Set("counter", old + 1))],

@@ -227,12 +227,17 @@ class _Peer:
             now = time.monotonic()
             taken = taken or now - asked >= 0.5 * remaining
             if now >= deadline or (taken and not retry_taken):
+                again = (
+                    f"; submit it again with request_id={doc['id']!r}: it is applied at most once"
+                    if retry_taken
+                    else ""
+                )
                 raise KineverseError(
                     f"a server took {key} but did not answer within {self.timeout} s (a "
-                    "change may still have been applied; raise timeout= / --timeout)"
+                    f"change may still have been applied{again}; raise timeout= / --timeout)"
                     if taken
                     else f"no server answered {key} within {self.timeout} s; is "
-                    "`kineverse serve` running and reachable?"
+                    f"`kineverse serve` running and reachable?{again}"
                 )
             time.sleep(0.05)
 

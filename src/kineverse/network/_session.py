@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 __all__ = ["open_session"]
@@ -14,21 +14,25 @@ def open_session(
     listen: Sequence[str] = (),
     connect: Sequence[str] = (),
     config_file: str | None = None,
+    config: Mapping[str, Any] | None = None,
     mode: str = "peer",
 ) -> Any:
     """Open a Zenoh session. With ``config_file`` (a Zenoh json5 configuration: router or
-    client mode, TLS, access control) that file decides; otherwise a ``mode`` session
-    with explicit ``listen``/``connect`` endpoints and no multicast scouting."""
+    client mode, TLS, access control) or ``config`` (the same as a dict, e.g. from
+    :func:`secure_config`) that decides; otherwise a ``mode`` session with explicit
+    ``listen``/``connect`` endpoints and no multicast scouting."""
     import zenoh
 
     if config_file is not None:
-        config = zenoh.Config.from_file(config_file)
+        zconfig = zenoh.Config.from_file(config_file)
+    elif config is not None:
+        zconfig = zenoh.Config.from_json5(json.dumps(config))
     else:
-        config = zenoh.Config()
-        config.insert_json5("mode", json.dumps(mode))
-        config.insert_json5("scouting/multicast/enabled", "false")
+        zconfig = zenoh.Config()
+        zconfig.insert_json5("mode", json.dumps(mode))
+        zconfig.insert_json5("scouting/multicast/enabled", "false")
         if listen:
-            config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+            zconfig.insert_json5("listen/endpoints", json.dumps(list(listen)))
         if connect:
-            config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    return zenoh.open(config)
+            zconfig.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    return zenoh.open(zconfig)
