@@ -59,3 +59,23 @@ def test_main_writes_the_figure(tmp_path):
     assert out.exists() and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert summary["figure"] == str(out)
     assert len(summary["final_poses"]) == 6
+
+
+def test_the_demo_refuses_empty_or_backward_time_and_titles_the_real_duration(tmp_path):
+    import matplotlib.pyplot as plt
+    import pytest
+
+    from kineverse import KineverseError
+    from kineverse.demos import diffdrive
+
+    for steps, dt in ((0, 0.1), (10, -1.0), (10, 0.0)):
+        with pytest.raises(KineverseError, match="--steps ≥ 1 and --dt > 0"):
+            diffdrive.main(tmp_path / "x.png", steps=steps, dt=dt)
+    titles = []
+    original = plt.Axes.set_title
+    plt.Axes.set_title = lambda self, t, *a, **k: titles.append(t) or original(self, t, *a, **k)
+    try:
+        diffdrive.main(tmp_path / "d.png", steps=50, dt=0.1)
+    finally:
+        plt.Axes.set_title = original
+    assert titles and titles[-1].endswith("5 s each")

@@ -15,6 +15,7 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from .. import math as km
+from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint
 from ..model import Path
 
@@ -84,7 +85,11 @@ def simulate(
 
 
 def plot(
-    trajectories: np.ndarray, commands: Sequence[tuple[float, float]], out: FilePath
+    trajectories: np.ndarray,
+    commands: Sequence[tuple[float, float]],
+    out: FilePath,
+    *,
+    duration: float,
 ) -> FilePath:
     """Draw the trajectories (with start and end headings) into a PNG file."""
     import matplotlib
@@ -93,21 +98,29 @@ def plot(
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(10, 4.2))
+    arrow = 0.04  # [m] length of the end-heading arrows
     for traj, (wl, wr) in zip(trajectories, commands, strict=True):
         (line,) = ax.plot(traj[:, 0], traj[:, 1], label=f"ω_l={wl:+.1f}, ω_r={wr:+.1f} rad/s")
         x, y, th = traj[-1]
         ax.annotate(
             "",
-            xy=(x + 0.04 * np.cos(th), y + 0.04 * np.sin(th)),
+            xy=(x + arrow * np.cos(th), y + arrow * np.sin(th)),
             xytext=(x, y),
             arrowprops={"arrowstyle": "->", "color": line.get_color()},
         )
     ax.plot([0], [0], "ko", label="start (heading +x)")
+    ax.plot([], [], "k", marker=r"$\rightarrow$", ls="", ms=12, label="heading at the end")
+    xy = trajectories[:, :, :2].reshape(-1, 2)
+    pad = 1.5 * arrow  # the arrows stay inside the axes
+    ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
+    ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"Differential drive, r={WHEEL_RADIUS} m, L={WHEEL_SEPARATION} m, 10 s each")
+    ax.set_title(
+        f"Differential drive, r={WHEEL_RADIUS} m, L={WHEEL_SEPARATION} m, {duration:g} s each"
+    )
     ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -118,8 +131,10 @@ def plot(
 
 def main(out: str | FilePath = "diffdrive.png", *, steps: int = 100, dt: float = 0.1) -> dict:
     """Simulate the six commands, write the figure and return a summary."""
+    if steps < 1 or not dt > 0:
+        raise KineverseError(f"need --steps ≥ 1 and --dt > 0, got steps={steps}, dt={dt}")
     trajectories = simulate(COMMANDS, steps=steps, dt=dt)
-    path = plot(trajectories, COMMANDS, FilePath(out))
+    path = plot(trajectories, COMMANDS, FilePath(out), duration=steps * dt)
     return {
         "figure": str(path),
         "final_poses": {

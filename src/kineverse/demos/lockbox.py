@@ -94,6 +94,7 @@ def main(out: str | FilePath = "lockbox.png", *, dt: float = 0.19, iterations: i
         out,
         title=f"Lockbox: exploration from a = 1.2, Δt = {dt} s",
         groups=[list(NAMES), list("ABCDE")],
+        ylabels=["DoF position", "lock open (1) / locked (0)"],
     )
     opened = {
         k: next((i for i, v in enumerate(recorder.data[k]) if v > 0.5), None) for k in "ABCDE"

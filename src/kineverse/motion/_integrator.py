@@ -80,8 +80,10 @@ class Recorder:
         title: str = "",
         groups: Sequence[Sequence[str]] = (),
         xlabel: str = "iteration",
+        ylabels: Sequence[str] = (),
     ) -> FilePath:
-        """Line plots of the recorded series (one panel per group) into a PNG."""
+        """Line plots of the recorded series (one panel per group, ``ylabels`` naming each
+        panel's quantity and unit) into a PNG."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -89,7 +91,9 @@ class Recorder:
 
         panels = list(groups) or [self._names]
         fig, axes = plt.subplots(len(panels), 1, figsize=(9, 3.2 * len(panels)), squeeze=False)
-        for ax, names in zip(axes[:, 0], panels, strict=True):
+        for i, (ax, names) in enumerate(zip(axes[:, 0], panels, strict=True)):
+            if i < len(ylabels):
+                ax.set_ylabel(ylabels[i])
             for name in names:
                 ax.plot(self.data[name], label=name)
             ax.grid(True, alpha=0.3)
