@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import warnings
 from collections import Counter
 from pathlib import Path as FilePath
@@ -11,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import math as km
 from ..errors import KineverseError
 from ..kinematics import ArticulatedObject, ForwardKinematics, load_urdf, urdf_type
 from ..model import Model, Path, unescape_part
@@ -143,6 +145,33 @@ def _assignments(items: list[str]) -> dict[str, float]:
     return out
 
 
+def _limit_warnings(obj: ArticulatedObject, fk: ForwardKinematics, q: np.ndarray) -> list[str]:
+    """Values beyond a joint's position limits (the URDF allows them; FK computes them)."""
+    notes = []
+    for joint in obj.joints.values():
+        lim = getattr(joint, "limits", None)
+        if lim is None or not joint.dofs() or not getattr(joint, "has_position_limits", True):
+            continue
+        value = float(q[fk.symbols.index(joint.dofs()[0])])
+        if (lim.lower is not None and value < lim.lower) or (
+            lim.upper is not None and value > lim.upper
+        ):
+            notes.append(
+                f"{unescape_part(Path(joint.name).name)}={value:g} is beyond its limits "
+                f"[{_fmt(lim.lower)}, {_fmt(lim.upper)}]"
+            )
+    return notes
+
+
+def _rows(pose: np.ndarray, form: str) -> list[float]:
+    """A pose as 16 matrix entries or x y z qx qy qz qw; never '-0'."""
+    if form == "xyzquat":
+        flat = np.concatenate([pose[:3, 3], km.quaternion_from_matrix(pose)])
+    else:
+        flat = pose.reshape(-1)
+    return [float(v) + 0.0 for v in np.round(flat, 12)]
+
+
 def run_fk(args: argparse.Namespace) -> int:
     model, path, notes = _load(args)
     obj: ArticulatedObject = model.get(path)
@@ -155,21 +184,36 @@ def run_fk(args: argparse.Namespace) -> int:
                 "the joint it follows instead"
             )
     fk = ForwardKinematics(model, path, backend="casadi")
-    poses = fk.poses(fk.vector(values))
-    if args.json:
-        print(
-            json.dumps(
-                {"links": {unescape_part(k): np.round(v, 12).tolist() for k, v in poses.items()}}
+    q = fk.vector(values)
+    notes += _limit_warnings(obj, fk, q)
+    poses = {unescape_part(k): v for k, v in fk.poses(q).items()}
+    if args.link:
+        unknown = [n for n in args.link if n not in poses]
+        if unknown:
+            raise KineverseError(
+                f"no link {', '.join(map(repr, unknown))}; links: {', '.join(poses)}"
             )
-        )
-        return 0
-    with np.printoptions(precision=6, suppress=True):
-        for name, pose in poses.items():
-            print(unescape_part(name))
-            for row in pose:
-                print("  " + " ".join(f"{x:10.6f}" for x in row))
+        poses = {n: poses[n] for n in args.link}
     for note in notes:
-        print(f"warning: {note}")
+        print(f"kineverse: warning: {note}", file=sys.stderr)
+    if args.json:
+        if args.format == "xyzquat":
+            print(json.dumps({"xyz_quat": {k: _rows(v, "xyzquat") for k, v in poses.items()}}))
+        else:
+            matrices = {k: (np.round(v, 12) + 0.0).tolist() for k, v in poses.items()}
+            print(json.dumps({"links": matrices}))
+        return 0
+    for name, pose in poses.items():
+        row = _rows(pose, args.format)
+        if args.format == "xyzquat":
+            print(
+                f"{name}: xyz {' '.join(f'{v:.6f}' for v in row[:3])}  "
+                f"quat(x y z w) {' '.join(f'{v:.6f}' for v in row[3:])}"
+            )
+            continue
+        print(name)
+        for i in range(4):
+            print("  " + " ".join(f"{x + 0.0:10.6f}" for x in row[4 * i : 4 * i + 4]))
     return 0
 
 
@@ -193,13 +237,23 @@ def add_commands(commands: Any) -> None:
         help="print every link's pose in the root frame",
         description="Forward kinematics: every link's 4x4 pose T_root_link for the given "
         "joint values (unspecified joints at 0). JSON: "
-        '{"links": {"<link>": [[...4 rows...]]}}.',
+        '{"links": {"<link>": [[...4 rows...]]}} or, with --format xyzquat, '
+        '{"xyz_quat": {"<link>": [x, y, z, qx, qy, qz, qw]}}.',
     )
     fk.add_argument(
         "--q",
-        action="append",
+        action="extend",
+        nargs="+",
         default=[],
         metavar="JOINT=VALUE",
-        help="a joint value in m or rad (repeatable)",
+        help="joint values in m or rad (several after one --q; a multi-DoF joint's "
+        "coordinates as JOINT/x=...)",
+    )
+    fk.add_argument("--link", action="append", default=[], help="only this link (repeatable)")
+    fk.add_argument(
+        "--format",
+        choices=("matrix", "xyzquat"),
+        default="matrix",
+        help="4x4 matrices or position + quaternion x y z w (default: %(default)s)",
     )
     fk.set_defaults(run=run_fk)

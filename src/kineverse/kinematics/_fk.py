@@ -62,18 +62,31 @@ class ForwardKinematics:
         q = np.zeros(len(self.symbols))
         index = {s: i for i, s in enumerate(self.symbols)}
         for key, value in (values or {}).items():
-            if isinstance(key, km.Symbol):
-                sym = key
-            else:
-                joint = self._joint_names.get(str(key))
-                sym = km.Position(joint.name if joint is not None else str(key))
+            sym = key if isinstance(key, km.Symbol) else self._symbol(str(key))
             if sym not in index:
                 raise KineverseError(
                     f"{key!r} is not a DoF of {self.root}; DoFs: "
-                    f"{', '.join(s.dof.rsplit('/', 1)[-1] for s in self.symbols)}"
+                    f"{', '.join(self.dof_names())}"
                 )
             q[index[sym]] = value
         return q
+
+    def _symbol(self, key: str) -> km.Symbol:
+        """A joint name (``elbow``), a multi-DoF joint's coordinate (``base/x``) or a path."""
+        joint = self._joint_names.get(key)
+        if joint is not None:
+            return km.Position(joint.name)
+        head, _, coordinate = key.rpartition("/")
+        joint = self._joint_names.get(head)
+        if joint is not None and coordinate:
+            return km.Position(f"{joint.name}/{coordinate}")
+        return km.Position(key)
+
+    def dof_names(self) -> list[str]:
+        """The DoFs as :meth:`vector` takes them: joint names, ``joint/x`` for the
+        coordinates of multi-DoF joints, full paths for symbols of other objects."""
+        prefix = f"{self.root}/joints/"
+        return [s.dof[len(prefix) :] if s.dof.startswith(prefix) else s.dof for s in self.symbols]
 
     def __call__(self, q: Any) -> np.ndarray:
         """All poses for one configuration: an array (n_links, 4, 4)."""
