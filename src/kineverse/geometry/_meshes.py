@@ -59,6 +59,10 @@ class MeshCache:
             return found
         raise GeometryError(f"no collision geometry for {type(geometry).__name__}")
 
+    def geometries(self, geometry: Geometry, mode: MeshMode) -> list[Any]:
+        """The coal geometries standing for ``geometry``: one, or a mesh's convex parts."""
+        return [self.geometry(geometry, mode)]
+
     def _mesh(self, mesh: Mesh, mode: MeshMode) -> Any:
         raw = self._raw.get(mesh.filename)
         if raw is None:

@@ -3,6 +3,11 @@ compiled forward kinematics (docs/design.md §4). Depends on the math and model 
 
 from ._base_joints import DiffDriveJoint as DiffDriveJoint
 from ._base_joints import OmniBaseJoint as OmniBaseJoint
+from ._collision_rules import COLLISION_RULES_SUFFIX as COLLISION_RULES_SUFFIX
+from ._collision_rules import RULE_REASONS as RULE_REASONS
+from ._collision_rules import CollisionRules as CollisionRules
+from ._collision_rules import SetCollisionRules as SetCollisionRules
+from ._collision_rules import collision_rules_path as collision_rules_path
 from ._confine import confine_meshes as confine_meshes
 from ._connect import Connect as Connect
 from ._connect import bodies_moving_with as bodies_moving_with
