@@ -4,7 +4,6 @@ and ``publish-frames``."""
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import logging
 import signal
@@ -15,9 +14,6 @@ import time
 from pathlib import Path as FilePath
 from typing import Any
 
-import numpy as np
-
-from .. import math as km
 from ..errors import KineverseError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -170,48 +166,6 @@ def run_load(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_show(args: argparse.Namespace) -> int:
-    args.root = args.path
-    with _Client(args) as client:
-        if not client.has(args.path):
-            raise KineverseError(f"the server's model has nothing at {args.path!r}")
-        value = client.get(args.path)
-    print(pretty(value))
-    return 0
-
-
-def pretty(value: Any, indent: int = 0) -> str:
-    """A readable multi-line rendering of a model value (expressions as formulas)."""
-    pad = "  " * indent
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        lines = [f"{type(value).__name__}"]
-        for f in dataclasses.fields(value):
-            lines.append(f"{pad}  {f.name}: {pretty(getattr(value, f.name), indent + 2)}")
-        return "\n".join(lines)
-    if isinstance(value, dict):
-        if not value:
-            return "{}"
-        return "\n" + "\n".join(f"{pad}  {k}: {pretty(v, indent + 1)}" for k, v in value.items())
-    if isinstance(value, km.Expr):
-        if value.is_scalar:
-            return str(value)
-        rows = [
-            "[" + ", ".join(str(value[i, j]) for j in range(value.shape[1])) + "]"
-            for i in range(value.shape[0])
-        ]
-        return "\n" + "\n".join(f"{pad}  {r}" for r in rows)
-    if isinstance(value, np.ndarray):
-        text = np.array2string(value, precision=6, suppress_small=True)
-        return text if value.ndim < 2 else "\n" + "\n".join(f"{pad}  {r}" for r in text.split("\n"))
-    if (
-        isinstance(value, (list, tuple))
-        and value
-        and not all(isinstance(v, (int, float, str)) for v in value)
-    ):
-        return "\n" + "\n".join(f"{pad}  - {pretty(v, indent + 2)}" for v in value)
-    return repr(value) if isinstance(value, str) else str(value)
-
-
 def run_publish_frames(args: argparse.Namespace) -> int:
     from ..network import FramePublisher
 
@@ -333,14 +287,9 @@ def add_commands(commands: Any) -> None:
     _connection(load)
     load.set_defaults(run=run_load)
 
-    show = commands.add_parser(
-        "show",
-        help="print one model value",
-        description="Print the value at PATH (expressions pretty-printed).",
-    )
-    show.add_argument("path", help="model path, e.g. pr2/joints/torso_lift_joint")
-    _connection(show)
-    show.set_defaults(run=run_show)
+    from ._show import add_show_command  # it builds on this module
+
+    add_show_command(commands)
 
     pf = commands.add_parser(
         "publish-frames",

@@ -1,0 +1,37 @@
+"""`kineverse show`: readable formulas, JSON, numbers at a configuration, bounded output."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from kineverse import assets
+from kineverse.cli import main
+from kineverse.kinematics import ForwardKinematics, load_urdf
+from kineverse.model import Model
+from test_cli_upload import server  # noqa: F401  (fixture)
+
+
+def test_show_prints_formulas_json_and_numbers(server, capsys):  # noqa: F811
+    flags, _ = server
+    assert main(["upload", str(assets.urdf("testbot")), "--prefix", "bot", *flags]) == 0
+    capsys.readouterr()
+    path = "bot/links/gripper_link/pose"
+    assert main(["show", path, *flags]) == 0
+    text = capsys.readouterr().out
+    assert "bot/joints/elbow_joint" in text and "__position" not in text  # km.pretty
+    assert main(["show", path, "--q", "bot/joints/elbow_joint=0.5", "--json", *flags]) == 0
+    shown = np.array(json.loads(capsys.readouterr().out))
+    model = Model()
+    bot = load_urdf(model, assets.urdf("testbot"), prefix="bot")
+    fk = ForwardKinematics(model, bot, backend="casadi")
+    expected = fk.poses(fk.vector({"elbow_joint": 0.5}))["gripper_link"]
+    assert np.allclose(shown, expected, atol=1e-12)
+    assert main(["show", "bot/links/gripper_link", "--json", "--depth", "0", *flags]) == 0
+    shallow = json.loads(capsys.readouterr().out)
+    assert shallow["type"] == "RigidBody" and shallow["pose"] == "…"
+    assert main(["show", "bot/links/gripper_link", "--width", "20", *flags]) == 0
+    assert "characters; --width to see more" in capsys.readouterr().out
+    assert main(["show", path, "--q", "nonsense", *flags]) == 1
+    assert "--q expects DOF=VALUE" in capsys.readouterr().err
