@@ -12,6 +12,7 @@ from .. import __version__
 from .._extras import install_hint
 from ..errors import KineverseError
 from ._network import add_commands as add_network_commands
+from ._pushing import add_demo as add_pushing_demo
 from ._system import add_commands as add_system_commands
 from ._tools import add_commands as add_tool_commands
 from ._urdf import add_commands
@@ -136,6 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run only this example (repeatable)",
     )
     gal.set_defaults(run=_demo_gallery)
+    add_pushing_demo(demos)
     add_commands(commands)
     add_network_commands(commands)
     add_tool_commands(commands)

@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import assets
 from .. import math as km
+from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, Frame, OmniBaseJoint, insert_joint, load_urdf
 from ..model import Create, Model, Path
 
@@ -84,7 +85,7 @@ class World:
         body = self.model.get(Path("kitchen/links") / part)
         found = sorted(body.symbols, key=lambda s: s.name)
         if len(found) != 1:
-            raise KeyError(f"{part} moves with {len(found)} DoFs, not one")
+            raise KineverseError(f"{part} moves with {len(found)} DoFs, not one")
         return found[0]
 
 
@@ -99,7 +100,7 @@ def build(robot: str, *, base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     from ..geometry import CollisionScene
 
     if robot not in ROBOTS:
-        raise KeyError(f"unknown robot {robot!r}; choose {', '.join(ROBOTS)}")
+        raise KineverseError(f"unknown robot {robot!r}; choose {', '.join(ROBOTS)}")
     name = "pr2" if robot == "pr2" else "fetch"
     model = Model()
     model.append("create world", Create("world", Frame()))

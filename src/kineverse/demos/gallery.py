@@ -489,7 +489,16 @@ def _mesh(filename: str) -> tuple[np.ndarray, np.ndarray] | None:
     return _MESHES[filename]
 
 
-def _draw_visuals(ax: Any, body: RigidBody, pose: np.ndarray) -> list[np.ndarray]:
+def _draw_visuals(
+    ax: Any,
+    body: RigidBody,
+    pose: np.ndarray,
+    *,
+    color: str = "tab:gray",
+    alpha: float = 0.35,
+    within: tuple[np.ndarray, np.ndarray] | None = None,
+) -> list[np.ndarray]:
+    """Draw a body's visual meshes at ``pose`` (those reaching into the box ``within``)."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     drawn = []
@@ -503,8 +512,12 @@ def _draw_visuals(ax: Any, body: RigidBody, pose: np.ndarray) -> list[np.ndarray
         vertices, faces = loaded
         t = pose @ np.asarray(shape.T_link_shape)
         world = (vertices * np.asarray(geometry.scale)) @ t[:3, :3].T + t[:3, 3]
+        if within is not None and (
+            np.any(world.max(axis=0) < within[0]) or np.any(world.min(axis=0) > within[1])
+        ):
+            continue
         ax.add_collection3d(
-            Poly3DCollection(world[faces], alpha=0.35, facecolor="tab:gray", edgecolor="none")
+            Poly3DCollection(world[faces], alpha=alpha, facecolor=color, edgecolor="none")
         )
         drawn.append(world)
     return drawn

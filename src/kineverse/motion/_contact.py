@@ -11,6 +11,9 @@ state with the contact geometry given from outside:
   contact it may close at most by itself within the step Δt, ḋ ≥ −d/Δt (the thesis left it
   free there, so a long step could tunnel into the object),
 * inanimate object: |ẋ| ≤ c·BIG with c = lt(d, threshold): x moves only in contact,
+* (``keep_contact``, not in the thesis) in contact the object may not outrun the robot:
+  ḋ ≤ max((threshold/2 − d)/Δt, −d), so the gap stays below the threshold and the push does not
+  break off and restart (the chatter of the thesis' runs),
 * the navigation distance of eq. 4.30 (``cross``) or the code's ``linear``/``cubic`` variants.
 """
 
@@ -53,7 +56,7 @@ class ContactModel:
     """The contact's expressions, constraints and parameter symbols.
 
     ``parameters`` are ordered r_local (3, in the robot link's frame), p_local (3, in the
-    object body's frame), n (3, world), direction (the sign of goal − x), Δt; use
+    object body's frame), n (3, world), direction (sign(goal − x) when the push began), Δt; use
     :meth:`values` to turn a :class:`~kineverse.geometry.ClosestPoints` into them.
     """
 
@@ -92,13 +95,13 @@ class ContactModel:
         point_object: Any,
         normal: Any,
         T_world_object: Any,
-        goal: float,
-        x: float,
+        direction: float,
         dt: float,
     ) -> np.ndarray:
         """The parameter vector: the robot's witness point in its link frame, the object's
         (world) witness point brought into the frame of the object body this model was
-        built on (``T_world_object``, numeric), the normal, sign(goal − x) and Δt."""
+        built on (``T_world_object``, numeric), the normal, the closing direction (±1:
+        sign(goal − x) when the push began) and Δt."""
         T = np.asarray(T_world_object, dtype=float)
         local_p = (np.asarray(point_object, dtype=float) - T[:3, 3]) @ T[:3, :3]
         return np.concatenate(
@@ -106,7 +109,7 @@ class ContactModel:
                 np.asarray(local_robot, dtype=float)[:3],
                 local_p,
                 np.asarray(normal)[:3],
-                [float(np.sign(goal - x)), dt],
+                [direction, dt],
             ]
         )
 
@@ -120,11 +123,13 @@ def contact_model(
     name: str = "contact",
     threshold: float = 0.01,
     offset: float = 0.0,
+    keep_contact: bool = False,
 ) -> ContactModel:
     """The contact between a robot link (pose ``T_world_link``) and an object body (pose
     ``T_world_object``) moved by the position symbol ``dof``, whose velocity is among
     ``controlled``. ``threshold`` [m]: the gap below which the bodies count as touching;
-    ``offset`` [m]: the thesis' shift of p back along n (0: coal's points are exact)."""
+    ``offset`` [m]: the thesis' shift of p back along n (0: coal's points are exact);
+    ``keep_contact``: the push may not break off by itself (see the module doc)."""
     if dof.order != 0:
         raise KineverseError(f"the object's DoF must be a position symbol, not {dof.name}")
     if dof.derivative() not in set(controlled):
@@ -149,7 +154,11 @@ def contact_model(
     normal_p = sum((ni * pi for ni, pi in zip(n, p, strict=True)), km.as_expr(0.0))
     constraints = {
         f"{name}/no_pull": Constraint(-_BIG, 0.0, rate(normal_p, u)),
-        f"{name}/impenetrability": Constraint(-c * d - (1 - c) * d / dt, _BIG, rate(d, u)),
+        f"{name}/impenetrability": Constraint(
+            -c * d - (1 - c) * d / dt,
+            c * km.maximum((threshold / 2 - d) / dt, -d) + (1 - c) * _BIG if keep_contact else _BIG,
+            rate(d, u),
+        ),
         f"{name}/inanimate": Constraint(-c * _BIG, c * _BIG, dof.derivative()),
     }
     return ContactModel(

@@ -53,9 +53,14 @@ class PushingController:
         camera / camera_axis: a link to keep looking at the object, its view axis.
         bodies: the object's bodies the contact may use (default: all moving with target).
         navigation: ``"cross"`` (eq. 4.30), ``"linear"`` or ``"cubic"``.
+        threshold / offset / keep_contact: see :func:`~kineverse.motion.contact_model`.
         ki_reach / ki_close: integral gains [1/s²] of the reach and close goals (the
             original's 0.01 per 0.1 s iteration is 0.1).
         closed_tolerance: |x − goal| below which the object counts as closed.
+        normal_smoothing: in contact, the weight of the previous normal in the one used
+            (0: the measured normal, as the thesis); the gap is measured along it.
+        reach_integral_in_contact: keep integrating the reach goal in contact (as the
+            thesis); False (default) resets it there (anti-windup).
     """
 
     def __init__(
@@ -75,11 +80,14 @@ class PushingController:
         navigation: Navigation = "cross",
         threshold: float = 0.01,
         offset: float = 0.0,
+        keep_contact: bool = True,
         ki_reach: float = 0.1,
         ki_close: float = 0.0,
         exp_factor: float = 1.1,
         wheel_weight: float = 0.001,
         closed_tolerance: float = 0.02,
+        normal_smoothing: float = 0.8,
+        reach_integral_in_contact: bool = False,
         solver: str = "daqp",
         backend: Any = "c",
         dt: float = 0.1,
@@ -88,6 +96,9 @@ class PushingController:
 
         self.model, self.scene, self.target, self.goal = model, scene, target, goal
         self.closed_tolerance = closed_tolerance
+        self.normal_smoothing = normal_smoothing
+        self.reach_integral_in_contact = reach_integral_in_contact
+        self._normal: np.ndarray | None = None
         self.contact_link = Path(contact_link)
         self.bodies = [Path(b) for b in (bodies or bodies_moving_with(model, [target]))]
         self.bodies = [b for b in self.bodies if b in set(scene.bodies)]
@@ -132,7 +143,13 @@ class PushingController:
         link_pose = scene.pose_expression(self.contact_link)
         object_pose = scene.pose_expression(self.bodies[0])
         self.contact = contact_model(
-            link_pose, object_pose, target, u, threshold=threshold, offset=offset
+            link_pose,
+            object_pose,
+            target,
+            u,
+            threshold=threshold,
+            offset=offset,
+            keep_contact=keep_contact,
         )
         constraints.update(self.contact.constraints)
         i_reach = km.Position("contact/reach_integral")
@@ -179,15 +196,20 @@ class PushingController:
             syms |= frame_symbols(model, b)
         self._subworld = Subworld(scene, involved, sorted(syms, key=lambda s: s.name))
         self._params = np.zeros(len(self.parameters))
+        self._direction: float | None = None
         self.last_terms: dict[str, float] = {}
         self.last_contact: Any = None
+        self.last_geometry_seconds = 0.0  # pose update + closest points of the last step
 
     def _body_symbols(self) -> list[frozenset[km.Symbol]]:
         return [frame_symbols(self.model, b) for b in self.scene.bodies]
 
     def reset(self) -> None:
-        """Forget the integral terms (a new push)."""
+        """Forget the integral terms and the closing direction (a new push)."""
         self._params[:] = 0.0
+        self._direction = None
+        self._normal = None
+        self.last_terms = {}
 
     def closed(self, state: dict[km.Symbol, float]) -> bool:
         """Whether the target is within ``closed_tolerance`` of its goal."""
@@ -200,22 +222,37 @@ class PushingController:
         Raises:
             QPError: the QP could not be solved (its rows are named).
         """
+        start = time.perf_counter()
         self._subworld.update(state)
         cp = min(
             (self.scene.closest_points(self.contact_link, b) for b in self.bodies),
             key=lambda c: c.distance,
         )
         self.last_contact = cp
+        self.last_geometry_seconds = time.perf_counter() - start
         x = state.get(self.target, 0.0)
+        if self._direction is None:  # fixed for the push (a sign flipping at the goal
+            # would swap the side the navigation term aims at)
+            far = abs(self.goal - x) >= self.closed_tolerance / 2
+            self._direction = float(np.sign(self.goal - x)) if far else 0.0
+        touching = self.last_terms.get("in_contact", 0.0) > 0.5
+        normal = cp.normal
+        if self.normal_smoothing and touching and self._normal is not None:
+            normal = self.normal_smoothing * self._normal + (1 - self.normal_smoothing) * normal
+            normal = normal / np.linalg.norm(normal)
+        self._normal = normal
         n = len(self.contact.parameters)
         self._params[:n] = self.contact.values(
-            cp.local_a, cp.point_b, cp.normal, self.scene.pose(self.bodies[0]), self.goal, x, dt
+            cp.local_a, cp.point_b, normal, self.scene.pose(self.bodies[0]), self._direction, dt
         )
         values = [state.get(s, 0.0) for s in self.qp.state_symbols]
         terms = self._terms(np.concatenate([values, self._params]))
         self.last_terms = dict(zip(self._term_names, np.ravel(terms).tolist(), strict=True))
         command = self.qp.solve(state, parameters=self._params, dt=dt)
-        self._params[n] += self.last_terms["navigation"] * dt
+        if self.reach_integral_in_contact or self.last_terms["in_contact"] < 0.5:
+            self._params[n] += self.last_terms["navigation"] * dt
+        else:  # anti-windup: in contact the approach is done
+            self._params[n] = 0.0
         self._params[n + 1] += (x - self.goal) * dt
         return command
 
@@ -243,7 +280,7 @@ class PushingController:
         integrator = Integrator(dt, self.rules)
         current = dict(state)
         accu = np.zeros(len(self.controlled))
-        times = []
+        times, geometry = [], []
         reason = "iteration limit"
         self.reset()
         for i in range(1, iterations + 1):
@@ -255,21 +292,26 @@ class PushingController:
             if not stop:
                 current = integrator.step(current, command)
             times.append(time.perf_counter() - start)
+            geometry.append(self.last_geometry_seconds)
             if on_step is not None:
                 on_step(i, current, command)
             if stop:
                 reason = "at rest"
                 break
-        return PushResult(len(times), current, reason, np.array(times), self.closed(current))
+        return PushResult(
+            len(times), current, reason, np.array(times), np.array(geometry), self.closed(current)
+        )
 
 
 @dataclass(frozen=True)
 class PushResult:
     """How a push ended: solves run, the final state, why it stopped, each iteration's
-    wall time [s] (geometry, matrices, solve, integration) and whether it closed."""
+    wall time [s] (geometry, matrices, solve, integration) and its geometry part, and
+    whether it closed."""
 
     iterations: int
     state: dict[km.Symbol, float]
     reason: str
     seconds: np.ndarray
+    geometry_seconds: np.ndarray
     closed: bool
