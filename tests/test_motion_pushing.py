@@ -134,6 +134,7 @@ def test_exact_contacts_need_no_offset_in_the_kitchen(fetch_kitchen, part):
         camera=w.camera,
         bodies=[f"kitchen/links/{part}"],
         offset=0.0,
+        normal_smoothing=0.0,  # the measured normal (the default smooths it in contact)
     )
     gaps = []
 
@@ -151,3 +152,27 @@ def test_exact_contacts_need_no_offset_in_the_kitchen(fetch_kitchen, part):
     assert np.allclose(d[positive], apart[positive], atol=1e-9)
     assert np.allclose(term, d, atol=1e-9)
     assert d.min() > -0.01  # never more than a centimetre into the handle
+
+
+def test_a_smoothed_normal_never_overstates_the_gap(fetch_kitchen):
+    w = fetch_kitchen
+    part = "oven_area_oven_door_handle"
+    x = w.target(part)
+    c = PushingController(
+        w.model,
+        w.scene,
+        robot=w.prefix,
+        contact_link=w.contact_link,
+        target=x,
+        base=w.base,
+        camera=w.camera,
+        bodies=[f"kitchen/links/{part}"],
+    )
+    gaps = []
+    result = c.run(
+        {**w.start, x: 0.4},
+        on_step=lambda i, s, u: gaps.append((c.last_contact.distance, c.last_terms["distance"])),
+    )
+    assert result.closed and result.reason == "at rest"
+    d, term = np.array(gaps).T
+    assert np.all(term <= d + 1e-9)
