@@ -161,9 +161,34 @@ def run_load(args: argparse.Namespace) -> int:
         raise KineverseError(f"cannot read {args.file}: {exc}") from None
     local = Model.load(doc)  # validates (types, sequence) before anything is sent
     with _Client(args) as client:
-        version = client.submit([Append(t, op) for t, op in local.operations])
-    print(json.dumps({"operations": len(local.tags), "version": version}), flush=True)
+        server = Model.load(client.query(client.keys.history, {})["model"])
+        existing = dict(server.operations)
+        changes, reused = [], []
+        for tag, op in local.operations:
+            if tag not in existing:
+                changes.append(Append(tag, op))
+            elif _same_operation(existing[tag], op):
+                reused.append(tag)  # e.g. the 'create world' both share
+            else:
+                raise KineverseError(
+                    f"the server already has an operation tagged {tag!r} that differs from "
+                    f"the one in {args.file}; remove it there first or rename the object in "
+                    f"the file (upload a URDF with --prefix)"
+                )
+        version = client.submit(changes) if changes else client.version
+    summary = {"operations": len(changes), "reused": reused, "version": version}
+    print(json.dumps(summary), flush=True)
     return 0
+
+
+def _same_operation(a: Any, b: Any) -> bool:
+    """Equal when both encode to the same document (types, parameters, expressions)."""
+    from ..model import DEFAULT_REGISTRY, save_sequence
+
+    def encoded(op: Any) -> str:
+        return json.dumps(save_sequence([("t", op)], DEFAULT_REGISTRY), sort_keys=True)
+
+    return type(a) is type(b) and encoded(a) == encoded(b)
 
 
 def run_publish_frames(args: argparse.Namespace) -> int:
