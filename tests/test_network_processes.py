@@ -274,8 +274,8 @@ def test_the_command_line_tools_end_to_end(tmp_path, capsys):
         # errors say what is wrong, with a non-zero status
         assert main(["show", "fetch/nothing", *on_a]) == 1
         assert "nothing at 'fetch/nothing'" in capsys.readouterr().err
-        assert main(["load", str(saved), *on_b]) == 1  # the tags exist already
-        assert "duplicate tag" in capsys.readouterr().err
+        assert main(["load", str(saved), *on_b]) == 0  # all there already: reused
+        assert json.loads(capsys.readouterr().out)["operations"] == 0
     finally:
         stop(a)
         stop(b)
