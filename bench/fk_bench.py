@@ -30,6 +30,7 @@ import pinocchio as pin
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import kineverse.math as km
+from _peer_venv import peer_python
 from _timing import per_call_us
 from kineverse import assets
 from kineverse.kinematics import ForwardKinematics, load_urdf
@@ -103,15 +104,8 @@ def graph_sizes(obj, fk: ForwardKinematics) -> dict:
 
 
 def kv_lite(urdf: pathlib.Path, ee: str, venv: pathlib.Path) -> dict:
-    python = venv / "bin" / "python"
     try:
-        if not python.exists():
-            subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-            subprocess.run(
-                [str(python), "-m", "pip", "install", "--quiet", KV_LITE],
-                check=True,
-                capture_output=True,
-            )
+        python = peer_python("kv_lite", [KV_LITE], venv=venv)
         out = subprocess.run(
             [str(python), str(ROOT / "bench" / "_kv_lite_peer.py"), str(urdf), ee],
             check=True,
@@ -119,7 +113,7 @@ def kv_lite(urdf: pathlib.Path, ee: str, venv: pathlib.Path) -> dict:
             text=True,
         )
         return json.loads(out.stdout.strip().splitlines()[-1])
-    except (OSError, subprocess.CalledProcessError, ValueError) as exc:
+    except (OSError, subprocess.SubprocessError, ValueError) as exc:
         detail = getattr(exc, "stderr", "") or str(exc)
         return {"error": f"kv_lite peer unavailable: {str(detail)[-300:]}"}
 

@@ -13,6 +13,7 @@ from .._extras import install_hint
 from ..errors import KineverseError
 from ._network import add_commands as add_network_commands
 from ._pushing import add_demo as add_pushing_demo
+from ._ros2 import add_commands as add_ros2_commands
 from ._system import add_commands as add_system_commands
 from ._tools import add_commands as add_tool_commands
 from ._urdf import add_commands
@@ -143,6 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tool_commands(commands)
     add_view_commands(commands)
     add_system_commands(commands, demos)
+    add_ros2_commands(commands)
     return parser
 
 

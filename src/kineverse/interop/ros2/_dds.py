@@ -1,0 +1,94 @@
+"""ROS 2 topics over Cyclone DDS with the conventions of the ROS 2 DDS RMWs.
+
+A ROS topic ``/name`` is the DDS topic ``rt/name``, its type the struct of
+:mod:`._msgs` (DDS type name ``<pkg>::msg::dds_::<Type>_``, plain CDR), its QoS a profile
+of :mod:`._qos`. The participant announces ``enclave=/;`` in its user data like a ROS 2
+context does.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from cyclonedds.core import Listener, Policy, Qos
+from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+
+from ...errors import KineverseError
+from ._config import bridge_config
+from ._qos import Profile, qos
+
+__all__ = ["DdsTransport", "dds_topic_name"]
+
+
+def dds_topic_name(topic: str) -> str:
+    """``/joint_states`` → ``rt/joint_states`` (ROS 2's prefix for topics)."""
+    if not topic.startswith("/"):
+        raise KineverseError(f"ROS topic names here are absolute, got {topic!r}")
+    return "rt" + topic
+
+
+class DdsTransport:
+    """One DDS participant in ``domain_id`` with ROS 2 writers and readers.
+
+    ``config``: Cyclone XML or a file (default: ``CYCLONEDDS_URI``); the Fast DDS
+    compatibility setting is always added (:func:`bridge_config`).
+    """
+
+    name = "dds"
+
+    def __init__(self, domain_id: int = 0, *, config: str | None = None) -> None:
+        if not 0 <= int(domain_id) <= 232:
+            raise KineverseError(f"ROS domain id must be 0…232, got {domain_id}")
+        self.domain_id = int(domain_id)
+        self._domain = Domain(self.domain_id, bridge_config(config))
+        self.participant = DomainParticipant(
+            self.domain_id, qos=Qos(Policy.Userdata(b"enclave=/;"))
+        )
+        self._topics: dict[str, Topic] = {}
+        self._entities: list[Any] = []
+        self._lock = threading.Lock()
+
+    def _topic(self, topic: str, message: type) -> Topic:
+        with self._lock:
+            if topic not in self._topics:
+                self._topics[topic] = Topic(self.participant, dds_topic_name(topic), message)
+            return self._topics[topic]
+
+    def writer(self, topic: str, message: type, profile: Profile) -> Any:
+        """A DDS writer of ``message`` on ROS topic ``topic``; ``.write(msg)`` publishes."""
+        w = DataWriter(self.participant, self._topic(topic, message), qos=qos(profile, message))
+        self._entities.append(w)
+        return w
+
+    def reader(
+        self, topic: str, message: type, profile: Profile, callback: Callable[[Any], None]
+    ) -> Any:
+        """A DDS reader calling ``callback(msg)`` for every sample (on a DDS thread);
+        samples of this participant's own writers are ignored."""
+
+        def on_data(reader: DataReader) -> None:
+            for sample in reader.take(N=64):
+                if isinstance(sample, message):  # not an InvalidSample (writer gone)
+                    callback(sample)
+
+        r = DataReader(
+            self.participant,
+            self._topic(topic, message),
+            qos=qos(profile, message, ignore_local=True),
+            listener=Listener(on_data_available=on_data),
+        )
+        self._entities.append(r)
+        return r
+
+    def close(self) -> None:
+        """Delete the readers, writers, topics, the participant and the domain (Cyclone's
+        Python entities live until deleted explicitly)."""
+        entities = [*self._entities, *self._topics.values(), self.participant, self._domain]
+        self._entities, self._topics = [], {}
+        for entity in entities:
+            entity.__del__()
