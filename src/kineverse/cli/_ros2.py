@@ -6,17 +6,11 @@ import argparse
 import os
 from typing import Any
 
-from ..errors import KineverseError
 from ._network import _connection, _session, _wait_for_stop
 
 
 def run_ros2(args: argparse.Namespace) -> int:
-    try:
-        from ..interop.ros2 import Ros2Bridge, cyclone_config
-    except ImportError as exc:  # cyclonedds missing
-        raise KineverseError(
-            f"kineverse ros2 needs {exc.name}: pip install 'kineverse[ros2]'"
-        ) from exc
+    from ..interop.ros2 import Ros2Bridge, cyclone_config  # MissingExtraError names the extra
     dds_config = args.dds_config
     if args.localhost:
         dds_config = cyclone_config()

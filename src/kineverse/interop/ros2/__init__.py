@@ -2,6 +2,10 @@
 DDS (ROS 2's DDS conventions) or in rmw_zenoh's format. Needs the ``ros2`` extra
 (cyclonedds). See docs/ros2.md."""
 
+from ..._extras import require as _require
+
+_require("kineverse.interop.ros2", "ros2", "cyclonedds", "zenoh")
+
 from ._bridge import Ros2Bridge as Ros2Bridge
 from ._config import FASTDDS_VENDOR as FASTDDS_VENDOR
 from ._config import bridge_config as bridge_config
