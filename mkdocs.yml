@@ -14,6 +14,7 @@ nav:
   - Motion: motion.md
   - Network protocol: protocol.md
   - Simulator: sim.md
+  - ROS 2: ros2.md
   - API reference:
       - kineverse.math: api/math.md
       - kineverse.model: api/model.md
@@ -24,6 +25,7 @@ nav:
       - kineverse.sim: api/sim.md
       - kineverse.viewer: api/viewer.md
       - kineverse.interop: api/interop.md
+      - kineverse.interop.ros2: api/ros2.md
       - kineverse.assets: api/assets.md
       - kineverse.errors: api/errors.md
 plugins:
