@@ -21,6 +21,7 @@ __all__ = [
     "SerializationError",
     "ShapeError",
     "SymbolError",
+    "TrackerError",
     "UrdfError",
 ]
 
@@ -141,3 +142,14 @@ class QPError(KineverseError):
         super().__init__(message)
         self.status = status
         self.rows = rows
+
+
+class TrackerError(KineverseError, ValueError):
+    """A configuration tracker cannot be built or cannot take an observation: an unknown
+    frame, a pose that is not a rigid transform (NaN, wrong shape, rotation not
+    orthonormal). ``frame`` names the frame at fault; the estimate is left as it was."""
+
+    def __init__(self, message: str, *, frame: str | None = None) -> None:
+        super().__init__(message)
+        #: The frame path at fault, where there is one.
+        self.frame = frame

@@ -1,6 +1,6 @@
 """The motion layer: the QP controller, the integrator and recorders, lock exploration,
-the pushing contact model and controller (docs/design.md §5). Needs daqp (and matplotlib for
-plots; coal for pushing)."""
+the configuration tracker, the pushing contact model and controller (docs/design.md §5).
+Needs daqp (and matplotlib for plots; coal for pushing)."""
 
 from ._contact import ContactModel as ContactModel
 from ._contact import contact_model as contact_model
@@ -17,5 +17,7 @@ from ._qp import ControlledValue as ControlledValue
 from ._qp import QPController as QPController
 from ._qp import SoftConstraint as SoftConstraint
 from ._qp import collect_problem as collect_problem
+from ._tracker import ConfigurationTracker as ConfigurationTracker
+from ._tracker import TrackerEstimate as TrackerEstimate
 
 __all__ = [name for name in dir() if not name.startswith("_")]
