@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
+import casadi as ca
 import daqp
 import numpy as np
 
@@ -37,24 +38,43 @@ _BIG = 1e9
 
 
 class _LinearisedMethod:
-    """The compiled rows, constraints and the QP step shared by both methods."""
+    """The compiled normal equations, constraints and the QP step shared by both methods.
+
+    The compiled function returns the Gauss–Newton information H = JᵀWJ and gradient
+    g = JᵀWr (built on J's sparsity inside the function: the dense J never leaves it),
+    the rows ``keep`` asks for, and the constraint rows.
+    """
 
     uncertainty: np.ndarray | None = None
 
     def __init__(
-        self, problem: TrackerProblem, rows: list[Any], backend: Literal["casadi", "c"]
+        self,
+        problem: TrackerProblem,
+        rows: list[Any],
+        backend: Literal["casadi", "c"],
+        *,
+        weights: Any = None,
+        keep: dict[str, Any] | None = None,
     ) -> None:
         self.dofs = problem.dofs
         vel = [q.derivative() for q in problem.dofs]
         residual = km.vstack(rows)
-        outputs: dict[str, Any] = {"r": residual, "J": km.jacobian(residual, vel)}
+        r = residual.value_sx
+        J = km.jacobian(residual, vel).value_sx  # augmented: custom entries resolved
+        w = None if weights is None else weights(r)
+        Jw = J if w is None else J * ca.repmat(w, 1, len(vel))
+        outputs: dict[str, Any] = {
+            "H": km.as_expr(ca.mtimes(Jw.T, J)),
+            "g": km.as_expr(ca.mtimes(Jw.T, r)),
+        }
+        outputs.update({k: km.as_expr(f(r)) for k, f in (keep or {}).items()})
         self.lower, self.upper, rest = problem.simple_bounds()
         self._general = bool(rest)
         if rest:
             g = km.vstack([km.as_expr(c.expr) for c in rest.values()])
-            outputs["g"], outputs["G"] = g, km.jacobian(g, vel)
-            outputs["gl"] = km.vstack([km.as_expr(c.lower) for c in rest.values()])
-            outputs["gu"] = km.vstack([km.as_expr(c.upper) for c in rest.values()])
+            outputs["c"], outputs["C"] = g, km.jacobian(g, vel)
+            outputs["cl"] = km.vstack([km.as_expr(c.lower) for c in rest.values()])
+            outputs["cu"] = km.vstack([km.as_expr(c.upper) for c in rest.values()])
         self.function = km.compile(outputs, (*problem.dofs, *problem.parameters), backend=backend)
         self._n = len(problem.dofs)
         self._frames = len(problem.keys)
@@ -65,11 +85,12 @@ class _LinearisedMethod:
     def _evaluate(self, q: np.ndarray) -> dict[str, np.ndarray]:
         self._x[: self._n] = q
         out = self.function(self._x)
-        out["r"] = np.atleast_1d(out["r"])
-        out["J"] = out["J"].reshape(-1, self._n)  # one column comes out 1-D
+        n = self._n
+        out["H"] = out["H"].reshape(n, n)  # 1×1 and one column come out 0-d / 1-D
+        out["g"] = np.atleast_1d(out["g"])
         if self._general:
-            out["G"] = out["G"].reshape(-1, self._n)
-            for key in ("g", "gl", "gu"):
+            out["C"] = out["C"].reshape(-1, n)
+            for key in ("c", "cl", "cu"):
                 out[key] = np.atleast_1d(out[key])
         return out
 
@@ -79,9 +100,9 @@ class _LinearisedMethod:
         hi = np.minimum(self.upper - q, _BIG)
         if not self._general:
             return lo, hi, self._no_rows
-        lo = np.concatenate([lo, out["gl"] - out["g"]])
-        hi = np.concatenate([hi, out["gu"] - out["g"]])
-        return lo, hi, out["G"]
+        lo = np.concatenate([lo, out["cl"] - out["c"]])
+        hi = np.concatenate([hi, out["cu"] - out["c"]])
+        return lo, hi, out["C"]
 
     def _step(
         self, information: np.ndarray, gradient: np.ndarray, damping: float, bounds: Any
@@ -104,7 +125,7 @@ class ThesisMethod(_LinearisedMethod):
         integration_factor: float,
         backend: Literal["casadi", "c"],
     ) -> None:
-        super().__init__(problem, _thesis_rows(problem), backend)
+        super().__init__(problem, _thesis_rows(problem), backend, keep={"r": lambda r: r})
         self.dt = integration_factor
 
     def iterate(
@@ -120,9 +141,9 @@ class ThesisMethod(_LinearisedMethod):
         self._x[self._n :] = params
         for i in range(1, max_iterations + 1):
             out = self._evaluate(q)
-            r, J = out["r"], out["J"]
+            r = np.atleast_1d(out["r"])
             lo, hi, A = self._bounds(q, out)
-            u = self._step(J.T @ J, J.T @ r, 0.01, (lo / dt, hi / dt, A))
+            u = self._step(out["H"], out["g"], 0.01, (lo / dt, hi / dt, A))
             accu = 0.5 * accu + dt * u
             if (
                 r.max(initial=0.0) <= tolerance
@@ -197,21 +218,30 @@ class RobustMethod(_LinearisedMethod):
             # ‖R − R̃‖_F ≈ √2·θ for a small rotation θ: in units of rotation_sigma
             rows += [p / position_sigma for p in pos]
             rows += [r / (math.sqrt(2.0) * rotation_sigma) for r in rot]
-        super().__init__(problem, rows, backend)
-        self.loss = loss
-        self.c2 = cauchy_scale**2
-        self.damping = damping
-        self._ones = np.ones(12 * len(problem.keys))
+        c2 = cauchy_scale**2
+        frames = len(problem.keys)
 
-    def _weights(self, r: np.ndarray) -> tuple[np.ndarray, float]:
-        """IRLS row weights ρ'(s) for the residual rows (frame-major, 3 + 9 per frame) and
-        the robust cost Σρ(s)."""
-        if self.loss == "squared":
-            return self._ones, float(r @ r)
-        per = r.reshape(self._frames, 12) ** 2
-        s = np.stack([per[:, :3].sum(axis=1), per[:, 3:].sum(axis=1)], axis=1)
-        w = 1.0 / (1.0 + s / self.c2)
-        return np.repeat(w, [3, 9], axis=1).ravel(), float(self.c2 * np.log1p(s / self.c2).sum())
+        def squares(r: ca.SX) -> ca.SX:  # per frame: ‖position‖², ‖rotation‖²
+            per = ca.reshape(r * r, 12, frames)
+            return ca.vertcat(ca.sum1(per[:3, :]), ca.sum1(per[3:, :]))  # 2 × frames
+
+        def weights(r: ca.SX) -> ca.SX:  # IRLS: ρ'(s) per row
+            w = 1.0 / (1.0 + squares(r) / c2)
+            return ca.vec(ca.vertcat(ca.repmat(w[0, :], 3, 1), ca.repmat(w[1, :], 9, 1)))
+
+        def cost(r: ca.SX) -> ca.SX:  # Σρ(s)
+            if loss == "squared":
+                return ca.sumsqr(r)
+            return c2 * ca.sum2(ca.sum1(ca.log1p(squares(r) / c2)))
+
+        super().__init__(
+            problem,
+            rows,
+            backend,
+            weights=weights if loss == "cauchy" else None,
+            keep={"cost": cost},
+        )
+        self.damping = damping
 
     def iterate(
         self, q: np.ndarray, params: np.ndarray, max_iterations: int, tolerance: float
@@ -222,28 +252,23 @@ class RobustMethod(_LinearisedMethod):
         q = q.copy()
         self._x[self._n :] = params
         out = self._evaluate(q)
-        w, cost = self._weights(out["r"])
         scale = self.damping
         reason, iterations = "iteration limit", max_iterations
-        information = None
         for i in range(1, max_iterations + 1):
-            J, r = out["J"], out["r"]
-            Jw = J * w[:, None]
-            information = J.T @ Jw
-            mu = scale * max(float(np.diag(information).max(initial=0.0)), 1e-12)
-            step = self._step(information, Jw.T @ r, mu, self._bounds(q, out))
+            H = out["H"]
+            mu = scale * max(float(np.diag(H).max(initial=0.0)), 1e-12)
+            step = self._step(H, out["g"], mu, self._bounds(q, out))
             trial = self._evaluate(q + step)
-            w_trial, cost_trial = self._weights(trial["r"])
-            if cost_trial <= cost * (1 + 1e-12) + 1e-300:
+            if trial["cost"] <= out["cost"] * (1 + 1e-12) + 1e-300:
                 q += step
-                out, w, cost = trial, w_trial, cost_trial
+                out = trial
                 scale = max(scale / 10.0, 1e-12)
                 if np.abs(step).max(initial=0.0) <= tolerance:
                     reason, iterations = "converged", i
                     break
             else:
                 scale = min(scale * 10.0, 1e8)
-        self.uncertainty = _standard_deviations(information, self._n)
+        self.uncertainty = _standard_deviations(out["H"], self._n)
         return q, iterations, reason
 
 
