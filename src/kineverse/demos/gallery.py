@@ -36,6 +36,7 @@ from ..kinematics import (
 )
 from ..model import Create, Model, Path, SetConstraint
 from . import fourbar
+from ._gallery_decor import DECORATIONS
 
 DATA = assets.ROOT
 MESHES = DATA / "kineverse_experiment_world" / "meshes"
@@ -524,10 +525,16 @@ def _draw_visuals(
 
 
 def render(
-    model: Model, state: dict, out: FilePath, title: str, *, meshes: bool = True
+    model: Model,
+    state: dict,
+    out: FilePath,
+    title: str,
+    *,
+    meshes: bool = True,
+    decorate: Callable[[Any, Model, dict], str] | None = None,
 ) -> FilePath:
     """Draw the visual meshes, every frame's origin and a line to its parent (3-D,
-    offscreen)."""
+    offscreen); ``decorate(ax, model, state)`` adds to the picture and returns a caption."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -559,7 +566,8 @@ def render(
     ax.set_ylabel("y [m]", fontsize=8)
     ax.set_zlabel("z [m]", fontsize=8)
     ax.tick_params(labelsize=7)
-    ax.set_title(title, fontsize=10)
+    caption = decorate(ax, model, state) if decorate is not None else ""
+    ax.set_title(f"{title}\n{caption}" if caption else title, fontsize=10)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=90)
@@ -582,7 +590,13 @@ def main(outdir: str | FilePath = "gallery", *, only: list[str] | None = None) -
             continue
         model, state, check = ex.build()
         ok = bool(check())
-        picture = render(model, state, outdir / f"{ex.name}.png", ex.capability)
+        picture = render(
+            model,
+            state,
+            outdir / f"{ex.name}.png",
+            ex.capability,
+            decorate=DECORATIONS.get(ex.name),
+        )
         results[ex.name] = {"check": ok, "picture": str(picture)}
         mark = {True: "✓", False: "✗"}
         rows.append(
