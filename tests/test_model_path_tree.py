@@ -85,3 +85,14 @@ def test_listing_paths_to_a_depth():
     ]
     assert list(iter_paths(root, Path(), depth=1)) == [Path("a"), Path("e")]
     assert list(iter_paths(root, Path("a"), depth=1)) == [Path("a/b"), Path("a/d")]
+
+
+def test_listing_paths_does_not_descend_into_stored_paths():
+    from kineverse.kinematics import Frame
+    from kineverse.model import Create, Model
+
+    m = Model()
+    m.append("w", Create("world", Frame()))
+    m.append("l", Create("link", Frame(parent=Path("world"))))
+    listed = [str(p) for p in m.paths("link")]
+    assert "link/parent" in listed and not any(p.startswith("link/parent/") for p in listed)

@@ -176,10 +176,11 @@ def children(value: Any) -> Iterator[tuple[str, Any]]:
 
 
 def iter_paths(root: Any, prefix: Path, depth: int | None = None) -> Iterator[Path]:
-    """Paths strictly below ``prefix`` down to ``depth`` levels (None: all), in pre-order."""
+    """Paths strictly below ``prefix`` down to ``depth`` levels (None: all), in pre-order.
+    A stored :class:`Path` value (a frame's ``parent``) is listed, not its parts."""
 
     def walk(path: Path, value: Any, level: int) -> Iterator[Path]:
-        if depth is not None and level >= depth:
+        if (depth is not None and level >= depth) or isinstance(value, Path):
             return
         for part, child in children(value):
             below = tuple.__new__(Path, (*path, part))
