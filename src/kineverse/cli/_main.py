@@ -16,6 +16,7 @@ from ._pushing import add_demo as add_pushing_demo
 from ._ros2 import add_commands as add_ros2_commands
 from ._system import add_commands as add_system_commands
 from ._tools import add_commands as add_tool_commands
+from ._tracker import add_demo as add_tracker_demo
 from ._urdf import add_commands
 from ._view import add_commands as add_view_commands
 
@@ -144,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tool_commands(commands)
     add_view_commands(commands)
     add_system_commands(commands, demos)
+    add_tracker_demo(demos)
     add_ros2_commands(commands)
     return parser
 

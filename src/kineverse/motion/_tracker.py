@@ -20,6 +20,8 @@ from ._tracker_problem import OBS, TrackerProblem
 __all__ = ["ConfigurationTracker", "TrackerEstimate"]
 
 _ids = itertools.count()
+#: observed poses by frame path (Path or str)
+Observations = Mapping[Path, Any] | Mapping[str, Any]
 _ORTHONORMAL_TOL = 1e-6
 
 
@@ -153,7 +155,7 @@ class ConfigurationTracker:
             q[index[key]] = float(value)
         self._q = q
 
-    def update(self, observations: Mapping[PathLike, Any]) -> TrackerEstimate:
+    def update(self, observations: Observations) -> TrackerEstimate:
         """Track: frames observed here take part, each with its 4×4 pose T̃ (in the root
         frame of the model's poses); the others do not. Returns the new estimate.
 
@@ -182,7 +184,7 @@ class ConfigurationTracker:
             None if sd is None else dict(zip(self.problem.dofs, sd.tolist(), strict=True)),
         )
 
-    def _read(self, observations: Mapping[PathLike, Any]) -> tuple[np.ndarray, np.ndarray]:
+    def _read(self, observations: Observations) -> tuple[np.ndarray, np.ndarray]:
         """The slots and poses (k × 4 × 4) of the tracked frames observed, all checked."""
         slots: list[int] = []
         poses: list[np.ndarray] = []
