@@ -100,29 +100,6 @@ def to_json(tree: Any) -> dict[str, Any]:
     :func:`gradient_from_json`.
     """
     exprs: list[Expr] = []
-    customs: list[CustomNode] = []
-    custom_index: dict[int, int] = {}
-    records: list[tuple[int, int | None, list[tuple[str, int]]]] = []
-
-    def add_expr(e: Expr) -> int:
-        index = len(exprs)
-        exprs.append(e)
-        for node in (e.nodes or {}).values():
-            add_custom(node)
-        return index
-
-    def add_custom(node: CustomNode) -> None:
-        if node.key in custom_index:
-            return
-        custom_index[node.key] = -1  # reserve: nested customs are numbered first
-        record = (
-            add_expr(node.value),
-            None if node.base is None else add_expr(node.base),
-            [(k.name, add_expr(v)) for k, v in node.entries.items()],
-        )
-        customs.append(node)
-        custom_index[node.key] = len(customs) - 1
-        records.append(record)
 
     def walk(value: Any) -> Any:
         if isinstance(value, Mapping):
@@ -136,9 +113,11 @@ def to_json(tree: Any) -> dict[str, Any]:
             return out
         if isinstance(value, (list, tuple)):
             return [walk(v) for v in value]
-        return add_expr(as_expr(value))
+        exprs.append(as_expr(value))
+        return len(exprs) - 1
 
     root = walk(tree)
+    records, custom_index = _customs(exprs)
     nodes, data = _node_table(exprs, custom_index)
     return {
         "format": FORMAT,
@@ -150,6 +129,47 @@ def to_json(tree: Any) -> dict[str, Any]:
         ],
         "root": root,
     }
+
+
+def _customs(
+    exprs: list[Expr],
+) -> tuple[list[tuple[int, int | None, list[tuple[str, int]]]], dict[int, int]]:
+    """The custom nodes the graphs of ``exprs`` really contain (CasADi may have folded a
+    placeholder away while the node table kept it), numbered canonically: round by round
+    of nesting, in the order CasADi lists the placeholders of the graph. Appends each
+    node's value, base and entries to ``exprs``; returns the records and placeholder key →
+    custom index, so that equal structures give equal documents."""
+    records: list[tuple[int, int | None, list[tuple[str, int]]]] = []
+    index: dict[int, int] = {}
+    fresh = list(range(len(exprs)))
+    while fresh:
+        table: dict[int, CustomNode] = {}
+        for j in fresh:
+            table.update(exprs[j].nodes or {})
+        if not table:
+            break
+        graph = [ca.vec(exprs[j].sx) for j in fresh]
+        found = [n for n in map(table.get, _keys(ca.vertcat(*graph))) if n is not None]
+        fresh = []
+        for node in found:
+            if node.key in index:
+                continue
+            index[node.key] = len(records)
+            first = len(exprs)
+            exprs.append(node.value)
+            if node.base is not None:
+                exprs.append(node.base)
+            entries = []
+            for sym, entry in node.entries.items():
+                entries.append((sym.name, len(exprs)))
+                exprs.append(entry)
+            records.append((first, None if node.base is None else first + 1, entries))
+            fresh.extend(range(first, len(exprs)))
+    return records, index
+
+
+def _keys(sx: ca.SX) -> list[int]:
+    return [s.element_hash() for s in ca.symvar(sx)]
 
 
 def _node_table(exprs: list[Expr], custom_index: dict[int, int]) -> tuple[list, list[list[int]]]:

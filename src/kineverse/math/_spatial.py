@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ._expr import is_symbolic
+from ._expr import as_expr, is_symbolic
 from ._functions import (
     atan2,
     cos,
@@ -93,6 +93,8 @@ def axis_angle(axis: Sequence[Any] | Any, angle: Any) -> Any:
         if length < _TINY:
             raise ValueError(f"rotation axis {axis.tolist()} has zero length")
         axis = axis / length
+        if is_symbolic(angle):  # R = aaᵀ + (I − aaᵀ)·c + [a]×·s in three matrix operations
+            return _numeric_axis_rotation(axis, angle)
     x, y, z = axis[0], axis[1], axis[2]
     c, s = cos(angle), sin(angle)
     t = 1 - c
@@ -104,6 +106,19 @@ def axis_angle(axis: Sequence[Any] | Any, angle: Any) -> Any:
             [0, 0, 0, 1],
         ]
     )
+
+
+def _numeric_axis_rotation(a: np.ndarray, angle: Any) -> Any:
+    """Rodrigues' formula for a numeric unit axis and a symbolic angle: a handful of
+    CasADi calls instead of one per element (URDF loading builds one per joint)."""
+    outer = np.zeros((4, 4))
+    outer[:3, :3] = np.outer(a, a)
+    outer[3, 3] = 1.0
+    rest = np.zeros((4, 4))
+    rest[:3, :3] = np.eye(3) - np.outer(a, a)
+    skew = np.zeros((4, 4))
+    skew[:3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
+    return as_expr(outer) + as_expr(rest) * cos(angle) + as_expr(skew) * sin(angle)
 
 
 def rotation_vector(rx: Any, ry: Any, rz: Any) -> Any:

@@ -19,6 +19,8 @@ rejected change leaves the history exactly as it was.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -104,12 +106,41 @@ class _Entry:
     outputs: dict[Path, Any]
 
 
-_SIMPLE = (int, float, str, bool, type(None))
+_SIMPLE = (int, str, bool, type(None))
 _EMPTY: dict[str, Any] = {}  # the empty model; never mutated (writes copy)
 
 
 def _same(a: Any, b: Any) -> bool:
-    return a is b or (type(a) is type(b) and type(a) in _SIMPLE and a == b)
+    """The same value for reuse: identical, or equal plain data of one type; floats
+    compare bitwise (0.0 and −0.0 differ — atan2 tells them apart —, NaN equals NaN)."""
+    if a is b:
+        return True
+    kind = type(a)
+    if kind is not type(b):
+        return False
+    if kind is float:
+        return (a == b and math.copysign(1.0, a) == math.copysign(1.0, b)) or (a != a and b != b)
+    return kind in _SIMPLE and a == b
+
+
+def _same_tree(a: Any, b: Any) -> bool:
+    """:func:`_same`, looking into containers whose identity differs: re-applying a write
+    copies the containers above it, which changes nothing. Costs only the differing spine
+    (unchanged subtrees keep their identity)."""
+    if _same(a, b):
+        return True
+    kind = type(a)
+    if kind is not type(b):
+        return False
+    if kind is dict:
+        return a.keys() == b.keys() and all(_same_tree(v, b[k]) for k, v in a.items())
+    if kind in (list, tuple):
+        return len(a) == len(b) and all(_same_tree(u, v) for u, v in zip(a, b, strict=True))
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return all(
+            _same_tree(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
+        )
+    return False
 
 
 def _check_tag(tag: Any) -> str:
@@ -236,7 +267,9 @@ class History:
         self.stats = ChangeStats(len(rerun), len(seq) - k - len(rerun), tuple(rerun), k)
         candidates = {p for e in old_entries[k:] for p in e.outputs}
         candidates.update(p for e in entries[k:] for p in e.outputs)
-        changed = {p for p in candidates if not _same(lookup(old_final, p), lookup(self.state, p))}
+        changed = {
+            p for p in candidates if not _same_tree(lookup(old_final, p), lookup(self.state, p))
+        }
         # the first k positions are the same (tag, op) before and after
         return changed, _operation_events(old_seq[k:], seq[k:])
 

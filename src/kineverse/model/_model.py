@@ -199,7 +199,8 @@ class Model:
         return self._constraints.bounds(symbol)
 
     def _update_constraints(self, old_state: Any, changed: set[Path]) -> set[km.Symbol]:
-        roots = [p for p in changed if not any(q != p and q.is_prefix_of(p) for q in changed)]
+        # the topmost changed paths: none of their ancestors changed (O(depth) each)
+        roots = [p for p in changed if not any(p[:i] in changed for i in range(len(p)))]
         touched: set[km.Symbol] = set()
         for root in roots:
             for path, c in find_constraints(lookup(old_state, root), root):
