@@ -84,7 +84,7 @@ def test_registering_and_removing_during_dispatch_is_safe(model):
 
     handles["first"] = model.on_path("robot", first)
     handles["second"] = model.on_path("robot", lambda c: log.append("second"))
-    model.append("x", Set("robot/joints", {"j": 0}))  # an equal value would change nothing
+    model.append("x", Set("robot/joints", {}))
     model.dispatch_events()
     assert log == ["first"]
     handles["first"].remove()

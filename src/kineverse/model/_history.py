@@ -253,11 +253,13 @@ class History:
         entries, states = old_entries[:k], old_states[:k]
         state = states[-1] if states else _EMPTY
         rerun: list[str] = []
+        ran: set[Path] = set()  # what re-run operations wrote
         for tag, op in seq[k:]:
             entry = self._reuse(records.get(tag), op, state)
             if entry is None:
                 entry = self._run(tag, op, state)
                 rerun.append(tag)
+                ran.update(entry.outputs)
             state = self._apply(entry, state)
             entries.append(entry)
             states.append(state)
@@ -267,11 +269,21 @@ class History:
         self.stats = ChangeStats(len(rerun), len(seq) - k - len(rerun), tuple(rerun), k)
         candidates = {p for e in old_entries[k:] for p in e.outputs}
         candidates.update(p for e in entries[k:] for p in e.outputs)
-        changed = {
-            p for p in candidates if not _same_tree(lookup(old_final, p), lookup(self.state, p))
-        }
+        ran.update(p for e in old_entries[k:] if e.tag not in tags for p in e.outputs)
+        above = {q[:i] for q in ran for i in range(len(q) + 1)}  # ran paths and ancestors
+        changed = {p for p in candidates if not self._unchanged(p, old_final, ran, above)}
         # the first k positions are the same (tag, op) before and after
         return changed, _operation_events(old_seq[k:], seq[k:])
+
+    def _unchanged(self, path: Path, old_final: Any, ran: set[Path], above: set[Any]) -> bool:
+        """The value at ``path`` is the same: identical, or — where no re-run or removed
+        operation wrote at, above or below it — equal after re-applied writes copied its
+        containers (an upstream change re-applying ``g/h`` unchanged does not change ``g``)."""
+        old, new = lookup(old_final, path), lookup(self.state, path)
+        if _same(old, new):
+            return True
+        touched = path in above or any(path[:i] in ran for i in range(len(path)))
+        return not touched and _same_tree(old, new)
 
     @staticmethod
     def _reuse(record: _Entry | None, op: Operation, state: Any) -> _Entry | None:
