@@ -15,6 +15,7 @@ nav:
   - Network protocol: protocol.md
   - Simulator: sim.md
   - ROS 2: ros2.md
+  - Viewer and recordings: viewer.md
   - API reference:
       - kineverse.math: api/math.md
       - kineverse.model: api/model.md
@@ -26,6 +27,7 @@ nav:
       - kineverse.viewer: api/viewer.md
       - kineverse.interop: api/interop.md
       - kineverse.interop.ros2: api/ros2.md
+      - kineverse.interop.mcap: api/mcap.md
       - kineverse.assets: api/assets.md
       - kineverse.errors: api/errors.md
 plugins:

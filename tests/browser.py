@@ -25,7 +25,7 @@ FLAGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-VIEWPORT = {"width": 1000, "height": 700}
+VIEWPORT = {"width": 1100, "height": 600}
 
 
 @contextlib.contextmanager
@@ -76,12 +76,6 @@ class Page:
             time.sleep(0.02)
         return False
 
-    def dismiss_notifications(self) -> None:
-        """Close viser's "software WebGL" notice (it covers a corner of the scene)."""
-        for button in self.page.locator(".mantine-Notification-closeButton").all():
-            with contextlib.suppress(Exception):
-                button.click(timeout=2_000)
-
     def pixels(self) -> np.ndarray:
         """A screenshot as an (H, W, 3) uint8 array."""
         from PIL import Image
@@ -97,8 +91,10 @@ class Page:
 
 
 def scene_region(image: np.ndarray) -> np.ndarray:
-    """The part of a screenshot left of viser's control panel."""
-    return image[:, : int(image.shape[1] * 0.64)]
+    """The part of a screenshot where the scene is drawn: left of viser's control panel,
+    below its notices (a "software WebGL" one on this machine), above the axes gizmo."""
+    h, w = image.shape[:2]
+    return image[int(h * 0.22) : int(h * 0.9), int(w * 0.08) : int(w * 0.64)]
 
 
 def drawn(image: np.ndarray) -> np.ndarray:
@@ -109,6 +105,31 @@ def drawn(image: np.ndarray) -> np.ndarray:
 def changed(a: np.ndarray, b: np.ndarray, threshold: int = 40) -> np.ndarray:
     """Pixels that differ clearly between two screenshots."""
     return np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > threshold
+
+
+def wait_drawn(page: Page, pixels: int, timeout: float = 60.0) -> np.ndarray:
+    """A screenshot with at least ``pixels`` drawn pixels in the scene region (meshes
+    arrive and are parsed after the page opens), once rendering has settled."""
+    deadline = time.monotonic() + timeout
+    image = page.pixels()
+    while drawn(scene_region(image)).sum() < pixels and time.monotonic() < deadline:
+        time.sleep(0.25)
+        image = page.pixels()
+    return settle(page)
+
+
+def wait_changed(page: Page, reference: np.ndarray, pixels: int, timeout: float = 60.0):
+    """A settled screenshot once at least ``pixels`` of the scene region differ from
+    ``reference`` (or the last one at the timeout)."""
+    deadline = time.monotonic() + timeout
+    image = page.pixels()
+    while (
+        changed(scene_region(reference), scene_region(image)).sum() < pixels
+        and time.monotonic() < deadline
+    ):
+        time.sleep(0.25)
+        image = page.pixels()
+    return settle(page)
 
 
 def settle(page: Page, seconds: float = 1.0) -> np.ndarray:

@@ -9,6 +9,7 @@ import pytest
 import kineverse
 import kineverse.assets
 import kineverse.geometry as kgeo
+import kineverse.interop.mcap as kmcap
 import kineverse.interop.ros2 as kros2
 import kineverse.kinematics as kkin
 import kineverse.math as km
@@ -33,6 +34,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
         knet,
         ksim,
         kview,
+        kmcap,
         kros2,
         kineverse.errors,
         kineverse.assets,

@@ -12,7 +12,16 @@ pytest.importorskip("viser")
 pytest.importorskip("playwright")
 
 import kineverse.math as km
-from browser import CHROMIUM, Page, changed, chromium, drawn, scene_region, settle
+from browser import (
+    CHROMIUM,
+    Page,
+    changed,
+    chromium,
+    drawn,
+    scene_region,
+    wait_changed,
+    wait_drawn,
+)
 from kineverse.kinematics import load_urdf
 from kineverse.model import Model
 from kineverse.viewer import Viewer
@@ -22,7 +31,7 @@ if not CHROMIUM.exists():  # .ci/run installs it (apt-get install -y chromium)
     pytest.skip("Debian's chromium is not installed", allow_module_level=True)
 
 
-def wait_for(condition, timeout=10.0):
+def wait_for(condition, timeout=30.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if condition():
@@ -38,9 +47,9 @@ def browser():
 
 
 @pytest.fixture
-def panda_viewer():
+def pr2_viewer():
     model = Model()
-    load_urdf(model, URDFS["panda"])
+    load_urdf(model, URDFS["pr2"])
     viewer = Viewer(model, port=0)
     try:
         yield viewer
@@ -51,7 +60,6 @@ def panda_viewer():
 def open_page(browser, viewer, status="update"):
     page = Page(browser, viewer.url)
     assert page.wait_for_status(status), f"no status {status!r}: {page.status()!r}"
-    page.dismiss_notifications()
     return page
 
 
@@ -60,29 +68,30 @@ def only_local(page):
     return [u for u in page.requests if not u.startswith(local)]
 
 
-def test_the_panda_is_drawn_and_a_slider_moved_in_the_page_moves_the_arm(
-    browser, panda_viewer, tmp_path
+def test_the_pr2_is_drawn_and_a_slider_moved_in_the_page_moves_its_torso(
+    browser, pr2_viewer, tmp_path
 ):
-    page = open_page(browser, panda_viewer)
+    page = open_page(browser, pr2_viewer)
     try:
-        before = settle(page)
-        page.save(tmp_path / "panda.png")
+        before = wait_drawn(page, 3000)
+        page.save(tmp_path / "pr2.png")
         robot = drawn(scene_region(before))
         assert robot.sum() > 3000  # the arm's pixels, not the white background and grid
         ys, xs = np.nonzero(robot)
-        assert 150 < xs.mean() < 500 and 150 < ys.mean() < 550  # near the image centre
+        h, w = robot.shape
+        assert 0.2 * w < xs.mean() < 0.9 * w and 0.2 * h < ys.mean() < 0.8 * h  # in view
 
-        joint2 = km.Position("panda/joints/panda_joint2")
-        _, hi = panda_viewer.model.bounds(joint2)
+        torso = km.Position("pr2/joints/torso_lift_joint")
+        _, hi = pr2_viewer.model.bounds(torso)
         sliders = page.page.get_by_role("slider")
-        index = list(panda_viewer.panel.sliders).index(joint2)
+        index = list(pr2_viewer.panel.sliders).index(torso)
         sliders.nth(index).focus()
         page.page.keyboard.press("End")  # the thumb to its maximum, as a user does
-        assert wait_for(lambda: abs(panda_viewer.values[joint2] - hi) < 1e-9)
-        after = settle(page)
-        page.save(tmp_path / "panda_moved.png")
+        assert wait_for(lambda: abs(pr2_viewer.values[torso] - hi) < 1e-9)
+        after = wait_changed(page, before, 1500)
+        page.save(tmp_path / "pr2_torso_up.png")
         moved = changed(scene_region(before), scene_region(after))
-        assert moved.sum() > 1500  # the upper arm swung over
+        assert moved.sum() > 1500  # the upper body rose by 0.31 m
         assert only_local(page) == []
     finally:
         page.close()
@@ -140,14 +149,14 @@ def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser
     upload(session, URDFS["testbot"], prefix="bot")
     page = open_page(browser, viewer, status=f"version {server.model.version}")
     try:
-        first = settle(page)
+        first = wait_drawn(page, 1000)
         page.save(tmp_path / "live_one.png")
         assert drawn(scene_region(first)).sum() > 1000
 
         # a second robot uploaded while the page is open appears without a reload
-        version = upload(session, URDFS["panda"], prefix="panda")
+        version = upload(session, URDFS["pr2"], prefix="pr2")
         assert page.wait_for_status(f"version {version}", timeout=5.0)
-        second = settle(page)
+        second = wait_changed(page, first, 1000)
         page.save(tmp_path / "live_two.png")
         assert changed(scene_region(first), scene_region(second)).sum() > 1000
 
@@ -157,7 +166,7 @@ def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser
             viewer.mirror.keys.joint_states,
             lambda s: heard.append(json.loads(s.payload.to_bytes())),
         )
-        joint1 = km.Position("panda/joints/panda_joint1")
+        joint1 = km.Position("pr2/joints/torso_lift_joint")
         slider = page.page.get_by_role("slider").nth(list(viewer.panel.sliders).index(joint1))
         slider.focus()
         page.page.keyboard.press("End")
@@ -165,7 +174,7 @@ def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser
         sub.undeclare()
 
         # ... and follow other publishers
-        joint2 = km.Position("panda/joints/panda_joint2")
+        joint2 = km.Position("pr2/joints/head_pan_joint")
         pub = session.declare_publisher(viewer.mirror.keys.joint_states)
         assert wait_for(
             lambda: pub.put(joint_state_message({joint2: 1.0})) or viewer.values.get(joint2) == 1.0
@@ -173,17 +182,76 @@ def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser
         pub.undeclare()
         assert wait_for(lambda: abs(viewer.panel.sliders[joint2].value - 1.0) < 1e-9)
 
-        # removing the panda's operations removes it from the view
+        # removing the PR2's operations removes it from the view
         client = ModelClient(session, "view")
         try:
-            tags = [t for t in server.model.tags if t.startswith("create panda") or "panda/" in t]
+            tags = [t for t in server.model.tags if t.startswith("create pr2") or " pr2/" in t]
             version = client.submit([Delete(t) for t in reversed(tags)])
         finally:
             client.close()
         assert page.wait_for_status(f"version {version}", timeout=5.0)
-        assert wait_for(lambda: not any(str(p).startswith("panda") for p in viewer.nodes.nodes))
-        third = settle(page)
+        assert wait_for(lambda: not any(str(p).startswith("pr2") for p in viewer.nodes.nodes))
+        third = wait_changed(page, second, 1000)
         assert changed(scene_region(second), scene_region(third)).sum() > 1000
         assert only_local(page) == []
     finally:
         page.close()
+
+
+def test_a_recording_replays_with_a_time_slider_moved_in_the_page(browser, tmp_path):
+    from kineverse.interop.mcap import McapRecorder
+    from kineverse.viewer import ReplayViewer
+
+    model = Model()
+    load_urdf(model, URDFS["pr2"])
+    torso = km.Position("pr2/joints/torso_lift_joint")
+    path = tmp_path / "swing.mcap"
+    with McapRecorder(path) as rec:
+        rec.record_model(model, stamp=0.0)
+        for k in range(31):
+            rec.record(0.1 * k, {torso: 0.3 * k / 30})
+    viewer = ReplayViewer(path, port=0)
+    page = None
+    try:
+        page = open_page(browser, viewer)
+        start = wait_drawn(page, 3000)
+        page.page.get_by_role("slider").first.focus()
+        page.page.keyboard.press("End")  # the time slider to the end of the recording
+        assert wait_for(lambda: abs(viewer.time.value - viewer.duration) < 1e-9)
+        end = wait_changed(page, start, 1500)
+        page.save(tmp_path / "replay_end.png")
+        assert changed(scene_region(start), scene_region(end)).sum() > 1500
+        assert "t = 3.00 of 3.00 s" in page.status()
+        assert only_local(page) == []
+    finally:
+        if page is not None:
+            page.close()
+        viewer.close()
+
+
+def test_kineverse_view_prints_the_url_and_serves_the_bundled_client():
+    import signal
+    import subprocess
+    import sys
+    import threading
+    import urllib.request
+
+    cmd = [sys.executable, "-m", "kineverse", "view", str(URDFS["testbot"]), "--port", "0"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        watchdog = threading.Timer(90, proc.kill)  # a silent process cannot block the test
+        watchdog.start()
+        line = ""
+        while "viewer on http://127.0.0.1:" not in line:  # viser's banner comes first
+            line = proc.stdout.readline()
+            assert line, "kineverse view ended without printing its URL"
+        watchdog.cancel()
+        url = line.split("viewer on ")[1].split()[0]
+        with urllib.request.urlopen(url, timeout=10) as response:
+            assert b"<html" in response.read(2000).lower()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)

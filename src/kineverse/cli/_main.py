@@ -58,6 +58,7 @@ def _demo_lockbox(args: argparse.Namespace) -> int:
         out=args.out,
         dt=args.dt,
         iterations=args.iterations,
+        record=args.record,
     )
 
 
@@ -122,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     lb.add_argument(
         "--iterations", type=int, default=200, help="iteration limit (default: %(default)s)"
+    )
+    lb.add_argument(
+        "--record", default=None, metavar="FILE.mcap", help="also write an MCAP recording"
     )
     lb.set_defaults(run=_demo_lockbox)
     gal = demos.add_parser(

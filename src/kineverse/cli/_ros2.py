@@ -11,6 +11,7 @@ from ._network import _connection, _session, _wait_for_stop
 
 def run_ros2(args: argparse.Namespace) -> int:
     from ..interop.ros2 import Ros2Bridge, cyclone_config  # MissingExtraError names the extra
+
     dds_config = args.dds_config
     if args.localhost:
         dds_config = cyclone_config()

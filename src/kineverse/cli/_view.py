@@ -57,8 +57,11 @@ def run_view(args: argparse.Namespace) -> int:
     session = None
     viewer: Any
     if args.replay is not None:
-        raise KineverseError("--replay: not yet")
-    if args.world is not None:
+        _needs("mcap", "rosbags", extra="viewer,record")
+        from ..viewer import ReplayViewer
+
+        viewer = ReplayViewer(args.replay, host=args.host, port=args.port, shadows=args.shadows)
+    elif args.world is not None:
         from ..viewer import LiveViewer
 
         session = _session(args)
@@ -70,6 +73,7 @@ def run_view(args: argparse.Namespace) -> int:
                 host=args.host,
                 port=args.port,
                 timeout=args.timeout,
+                shadows=args.shadows,
             )
         except BaseException:
             session.close()
@@ -78,7 +82,7 @@ def run_view(args: argparse.Namespace) -> int:
         from ..viewer import Viewer
 
         model = load_model_file(args.file, prefix=args.prefix, packages=args.package)
-        viewer = Viewer(model, root=args.root, host=args.host, port=args.port)
+        viewer = Viewer(model, root=args.root, host=args.host, port=args.port, shadows=args.shadows)
     print(f"kineverse: viewer on {viewer.url} (Ctrl-C stops)", flush=True)
     try:
         _wait_for_stop()
@@ -89,9 +93,41 @@ def run_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_record(args: argparse.Namespace) -> int:
+    _needs("mcap", "rosbags", "zenoh", extra="record,network")
+    import threading
+
+    from ..interop.mcap import WorldRecorder
+
+    session = _session(args)
+    try:
+        recorder = WorldRecorder(
+            session, args.world, args.out, root=args.root, rate=args.rate, timeout=args.timeout
+        )
+        until = f"for {args.duration:g} s" if args.duration else "Ctrl-C stops"
+        print(
+            f"kineverse: recording world {args.world!r} to {args.out} at {args.rate} Hz ({until})",
+            flush=True,
+        )
+        try:
+            if args.duration:
+                threading.Event().wait(args.duration)
+            else:
+                _wait_for_stop()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            recorder.close()
+    finally:
+        session.close()
+    print(json.dumps({"out": str(args.out), "samples": recorder.samples}), flush=True)
+    return 0
+
+
 def _viewer_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default: %(default)s)")
     p.add_argument("--port", type=int, default=8080, help="port (default: %(default)s; 0: any)")
+    p.add_argument("--shadows", action="store_true", help="cast shadows (slow without a GPU)")
 
 
 def _world_arguments(p: argparse.ArgumentParser, *, required: bool) -> None:
@@ -144,3 +180,21 @@ def add_commands(commands: Any) -> None:
     _viewer_arguments(view)
     _world_arguments(view, required=False)
     view.set_defaults(run=run_view)
+
+    record = commands.add_parser(
+        "record",
+        help="record a live world to an MCAP file (ROS 2 encoding)",
+        description="Mirror a model server's world and write /robot_description (URDF), "
+        "/tf_static, /tf and /joint_states (from the world's joint-state stream) to an MCAP "
+        "file that Foxglove opens, 'ros2 bag play' replays and 'kineverse view --replay' shows.",
+        epilog="example:\n  kineverse record --world default --out run.mcap --duration 10",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    record.add_argument("--out", required=True, metavar="FILE", help="the .mcap file to write")
+    record.add_argument("--rate", type=float, default=30.0, help="samples/s (default: %(default)s)")
+    record.add_argument(
+        "--duration", type=float, default=None, help="seconds to record (default: until Ctrl-C)"
+    )
+    record.add_argument("--root", default="", help="only frames below this model path")
+    _world_arguments(record, required=True)
+    record.set_defaults(run=run_record)

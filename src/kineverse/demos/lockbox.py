@@ -87,9 +87,18 @@ def solve(
     return goals, result, recorder
 
 
-def main(out: str | FilePath = "lockbox.png", *, dt: float = 0.19, iterations: int = 200) -> dict:
-    """Solve the lockbox, write the plot, and return a summary."""
+def main(
+    out: str | FilePath = "lockbox.png",
+    *,
+    dt: float = 0.19,
+    iterations: int = 200,
+    record: str | FilePath | None = None,
+) -> dict:
+    """Solve the lockbox, write the plot (and with ``record`` an MCAP recording for
+    ``kineverse view --replay``), and return a summary."""
     goals, result, recorder = solve(dt=dt, iterations=iterations)
+    if record is not None:
+        write_run(record, recorder, dt)
     path = recorder.plot(
         out,
         title=f"Lockbox: exploration from a = 1.2, Δt = {dt} s",
@@ -107,3 +116,16 @@ def main(out: str | FilePath = "lockbox.png", *, dt: float = 0.19, iterations: i
         "a": recorder.data["a"][-1],
         "lock_opened_at_iteration": opened,
     }
+
+
+def write_run(path: str | FilePath, recorder: Recorder, dt: float) -> int:
+    """The run as an MCAP recording of the lockbox's bodies (one sample per iteration)."""
+    from ..interop.mcap import write_recording
+    from .lockbox_scene import add_lockbox_bodies
+
+    s = symbols()
+    model = lockbox_model()
+    add_lockbox_bodies(model, s)
+    steps = len(recorder.data["a"])
+    samples = ((k * dt, {s[n]: recorder.data[n][k] for n in NAMES}) for k in range(steps))
+    return write_recording(path, model, samples)

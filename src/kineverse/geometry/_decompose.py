@@ -91,9 +91,7 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, *, name: str = "mesh") ->
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
     with os.fdopen(fd, "wb") as f:
-        np.savez(
-            f, points=np.concatenate(parts), counts=[len(p) for p in parts], errors=errors
-        )
+        np.savez(f, points=np.concatenate(parts), counts=[len(p) for p in parts], errors=errors)
     os.replace(tmp, path)
     return Decomposition(tuple(parts), errors)
 

@@ -44,6 +44,7 @@ from ._urdf_read import UrdfRobot as UrdfRobot
 from ._urdf_read import load_urdf as load_urdf
 from ._urdf_read import parse_urdf as parse_urdf
 from ._urdf_read import urdf_operations as urdf_operations
+from ._urdf_write import frames_urdf as frames_urdf
 from ._urdf_write import to_urdf as to_urdf
 from ._urdf_write import urdf_type as urdf_type
 from ._wheels import WheelSetup as WheelSetup

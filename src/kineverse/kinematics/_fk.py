@@ -65,8 +65,7 @@ class ForwardKinematics:
             sym = key if isinstance(key, km.Symbol) else self._symbol(str(key))
             if sym not in index:
                 raise KineverseError(
-                    f"{key!r} is not a DoF of {self.root}; DoFs: "
-                    f"{', '.join(self.dof_names())}"
+                    f"{key!r} is not a DoF of {self.root}; DoFs: {', '.join(self.dof_names())}"
                 )
             q[index[sym]] = value
         return q

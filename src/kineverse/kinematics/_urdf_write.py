@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping
+from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
@@ -19,9 +21,9 @@ from ._joints import (
     PrismaticJoint,
     RevoluteJoint,
 )
-from ._types import ArticulatedObject, Box, Cylinder, Mesh, RigidBody, Shape, Sphere
+from ._types import ArticulatedObject, Box, Cylinder, Frame, Mesh, RigidBody, Shape, Sphere
 
-__all__ = ["to_urdf", "urdf_type"]
+__all__ = ["frames_urdf", "to_urdf", "urdf_type"]
 
 # exact classes only: a subclass (a screw joint is a kind of revolute one) is not URDF
 _TYPES: dict[type, str] = {
@@ -61,7 +63,7 @@ def _origin(parent: ET.Element, transform: Any, what: str) -> None:
     ET.SubElement(parent, "origin", xyz=_nums(t[:3, 3]), rpy=_nums(km.rpy_from_matrix(t)))
 
 
-def _geometry(parent: ET.Element, shape: Shape, what: str) -> None:
+def _geometry(parent: ET.Element, shape: Shape, what: str, file_uris: bool = False) -> None:
     g = ET.SubElement(parent, "geometry")
     geo = shape.geometry
     if isinstance(geo, Box):
@@ -71,7 +73,8 @@ def _geometry(parent: ET.Element, shape: Shape, what: str) -> None:
     elif isinstance(geo, Sphere):
         ET.SubElement(g, "sphere", radius=_num(geo.radius))
     elif isinstance(geo, Mesh):
-        attrs = {"filename": geo.uri or geo.filename}
+        uri = FilePath(geo.filename).resolve().as_uri() if file_uris else geo.uri or geo.filename
+        attrs = {"filename": uri}
         if geo.scale != (1.0, 1.0, 1.0):
             attrs["scale"] = _nums(geo.scale)
         ET.SubElement(g, "mesh", attrs)
@@ -79,7 +82,7 @@ def _geometry(parent: ET.Element, shape: Shape, what: str) -> None:
         raise UrdfError(f"{what}: URDF has no geometry like {type(geo).__name__}", element=what)
 
 
-def _link(robot: ET.Element, name: str, body: RigidBody) -> None:
+def _link(robot: ET.Element, name: str, body: RigidBody, file_uris: bool = False) -> None:
     what = f"link {name!r}"
     el = ET.SubElement(robot, "link", name=name)
     if body.inertial is not None:
@@ -101,7 +104,7 @@ def _link(robot: ET.Element, name: str, body: RigidBody) -> None:
         for shape in shapes:
             se = ET.SubElement(el, tag, {"name": shape.name} if shape.name else {})
             _origin(se, shape.T_link_shape, what)
-            _geometry(se, shape, what)
+            _geometry(se, shape, what, file_uris)
 
 
 def _link_name(path: Path, prefix: Path, what: str) -> str:
@@ -182,5 +185,33 @@ def to_urdf(model: Model, root: PathLike) -> str:
         _link(robot, unescape_part(key), body)
     for key, joint in obj.joints.items():
         _joint(robot, unescape_part(key), joint, prefix)
+    ET.indent(robot)
+    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+
+
+def frames_urdf(
+    name: str,
+    links: Mapping[str, Frame],
+    joints: Iterable[tuple[str, str, Any]],
+) -> str:
+    """A URDF drawing any set of frames: a link per frame (a rigid body's geometry, mesh
+    files as absolute ``file://`` URIs) and per ``(parent, child, T_parent_child)`` a
+    joint named ``child``: fixed at T_parent_child, or ``floating`` where it is None (its
+    pose then comes from elsewhere, e.g. ``/tf``). For recordings and viewers, which take
+    every moving pose from TF; :func:`to_urdf` writes a robot's real joints."""
+    robot = ET.Element("robot", name=name)
+    for link, frame in links.items():
+        if isinstance(frame, RigidBody):
+            _link(robot, link, frame, file_uris=True)
+        else:
+            ET.SubElement(robot, "link", name=link)
+    for parent, child, origin in joints:
+        el = ET.SubElement(
+            robot, "joint", name=child, type="fixed" if origin is not None else "floating"
+        )
+        if origin is not None:
+            _origin(el, origin, f"joint {child!r}")
+        ET.SubElement(el, "parent", link=parent)
+        ET.SubElement(el, "child", link=child)
     ET.indent(robot)
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"

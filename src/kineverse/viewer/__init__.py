@@ -5,6 +5,7 @@ the network layer; replays of MCAP recordings. Needs ``pip install 'kineverse[vi
 from ._assets import AssetCache as AssetCache
 from ._live import LiveViewer as LiveViewer
 from ._panel import slider_range as slider_range
+from ._replay import ReplayViewer as ReplayViewer
 from ._scene import BodyNodes as BodyNodes
 from ._viewer import Viewer as Viewer
 

@@ -3,12 +3,11 @@ frame publisher's joint-state stream (publishing, and following other publishers
 
 from __future__ import annotations
 
-import json
 import uuid
 from typing import Any
 
 from .. import math as km
-from ..errors import SymbolError
+from ..interop._joint_states import joint_state_payload, read_joint_state
 from ..model import PathLike
 from ._viewer import Viewer
 
@@ -34,6 +33,7 @@ class LiveViewer(Viewer):
         port: int = 8080,
         rate: float = 60.0,
         timeout: float = 5.0,
+        shadows: bool = False,
     ) -> None:
         from ..network import OperationsClient
 
@@ -43,7 +43,13 @@ class LiveViewer(Viewer):
         self._joint_states_key = self.mirror.keys.joint_states
         try:
             super().__init__(
-                self.mirror.model, root=root, host=host, port=port, rate=rate, title=world
+                self.mirror.model,
+                root=root,
+                host=host,
+                port=port,
+                rate=rate,
+                title=world,
+                shadows=shadows,
             )
         except BaseException:
             self.mirror.close()
@@ -53,30 +59,12 @@ class LiveViewer(Viewer):
         self.on_user_values.append(self._publish)
 
     def _publish(self, values: dict[km.Symbol, float]) -> None:
-        doc = {
-            "v": 1,
-            "name": [s.name for s in values],
-            "position": [float(v) for v in values.values()],
-            "source": self.source,
-        }
-        self._publisher.put(json.dumps(doc))
+        self._publisher.put(joint_state_payload(values, self.source))
 
     def _on_state(self, sample: Any) -> None:
-        try:
-            doc = json.loads(sample.payload.to_bytes())
-            if doc.get("source") == self.source:
-                return  # our own
-            names, positions = doc["name"], doc["position"]
-            pairs = list(zip(names, positions, strict=True))
-        except Exception:
-            return  # malformed: the frame publisher warns about it
-        values: dict[km.Symbol, float] = {}
-        poses = self.poses
-        by_short = {s.dof.rsplit("/", 1)[-1]: s for s in poses.symbols} if poses is not None else {}
-        for name, value in pairs:
-            symbol = _symbol(str(name), by_short)
-            if symbol is not None and isinstance(value, (int, float)):
-                values[symbol] = float(value)
+        symbols = self.poses.symbols if self.poses is not None else ()
+        payload = sample.payload.to_bytes()
+        values = read_joint_state(payload, symbols, ignore_source=self.source)
         if values:
             self.set_values(values)
 
@@ -87,13 +75,3 @@ class LiveViewer(Viewer):
         self._subscriber.undeclare()
         self._publisher.undeclare()
         self.mirror.close()
-
-
-def _symbol(name: str, by_short: dict[str, km.Symbol]) -> km.Symbol | None:
-    """A joint state's name → its symbol: a symbol name, a joint path or a joint's name."""
-    try:
-        if "__" in name:
-            return km.symbol_from_name(name)
-        return by_short.get(name) or km.Position(name)
-    except SymbolError:
-        return None

@@ -39,7 +39,12 @@ class Panel:
     a slider (not when the program sets it)."""
 
     def __init__(
-        self, server: Any, nodes: BodyNodes, on_slider: Callable[[km.Symbol, float], None]
+        self,
+        server: Any,
+        nodes: BodyNodes,
+        on_slider: Callable[[km.Symbol, float], None],
+        *,
+        joints: bool = True,
     ) -> None:
         self.server = server
         self.on_slider = on_slider
@@ -54,7 +59,7 @@ class Panel:
         self.visuals.on_update(lambda _: nodes.set_visibility(visuals=self.visuals.value))
         self.collisions.on_update(lambda _: nodes.set_visibility(collisions=self.collisions.value))
         self.frames.on_update(lambda _: nodes.set_visibility(frames=self.frames.value))
-        self.joints = gui.add_folder("Joints")
+        self.joints = gui.add_folder("Joints", visible=joints)
         self.paths_folder = gui.add_folder("Model paths", expand_by_default=False)
         with self.paths_folder:
             self.paths = gui.add_markdown("")

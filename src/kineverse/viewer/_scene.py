@@ -43,8 +43,11 @@ class _Node:
 class BodyNodes:
     """Nodes of the frames in a viser scene, kept in step with a model by :meth:`sync`."""
 
-    def __init__(self, server: Any, assets: AssetCache | None = None) -> None:
+    def __init__(
+        self, server: Any, assets: AssetCache | None = None, *, shadows: bool = False
+    ) -> None:
         self.server = server
+        self.shadows = shadows
         self.assets = assets if assets is not None else AssetCache()
         self.nodes: dict[Path, _Node] = {}
         self.show_visuals = True
@@ -91,6 +94,8 @@ class BodyNodes:
                         wxyz=wxyz,
                         position=position,
                         visible=self.show_visuals,
+                        cast_shadow=self.shadows,
+                        receive_shadow=self.shadows,
                     )
                 )
         self.nodes[path] = _Node(frame, root, axes, visuals)
@@ -168,6 +173,22 @@ class BodyNodes:
                 for handle in self._collisions(node, path):
                     handle.visible = self.show_collisions
             node.axes.visible = self.show_frames
+
+    def frame_camera(self) -> bool:
+        """Point the camera (new and connected clients) at the frames; False if none."""
+        bounds = self.bounds()
+        if bounds is None:
+            return False
+        lo, hi = bounds
+        centre = (lo + hi) / 2
+        size = max(float(np.max(hi - lo)), 1.0)
+        eye = tuple(centre + np.array([0.7, -1.0, 0.6]) * size)
+        cameras = [self.server.initial_camera]
+        cameras += [c.camera for c in self.server.get_clients().values()]
+        for camera in cameras:
+            camera.look_at = tuple(centre)
+            camera.position = eye
+        return True
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Lower and upper corner of the frames' origins (None without frames)."""

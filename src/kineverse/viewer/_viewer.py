@@ -21,9 +21,9 @@ from ._scene import BodyNodes
 __all__ = ["Viewer", "start_server"]
 
 
-def start_server(host: str, port: int) -> Any:
+def start_server(host: str, port: int, *, shadows: bool = False) -> Any:
     """A viser server on ``host:port`` (its own bundled client; nothing from the internet),
-    z up, with a ground grid."""
+    z up, with a ground grid; shadows cost much in software WebGL, so they are opt-in."""
     import viser
 
     try:
@@ -34,6 +34,7 @@ def start_server(host: str, port: int) -> Any:
             "--port (0 picks a free one)"
         ) from exc
     server.scene.set_up_direction("+z")
+    server.scene.configure_default_lights(cast_shadow=shadows)
     server.scene.add_grid(
         "/grid",
         width=20,
@@ -65,6 +66,7 @@ class Viewer:
         port: int = 8080,
         rate: float = 60.0,
         title: str = "Kineverse",
+        shadows: bool = False,
     ) -> None:
         if not rate > 0:
             raise KineverseError(f"rate must be positive, got {rate}")
@@ -72,9 +74,9 @@ class Viewer:
         self.root = Path(root)
         self.rate = float(rate)
         self.title = title
-        self.server = start_server(host, port)
+        self.server = start_server(host, port, shadows=shadows)
         self.assets = AssetCache()
-        self.nodes = BodyNodes(self.server, self.assets)
+        self.nodes = BodyNodes(self.server, self.assets, shadows=shadows)
         self.panel = Panel(self.server, self.nodes, self._slider_moved)
         #: Configuration values by symbol (sliders, :meth:`set_values`, joint states).
         self.values: dict[km.Symbol, float] = {}
@@ -152,7 +154,7 @@ class Viewer:
                 self.updates += 1
                 self._status()
             if not self._camera_set and self.nodes.nodes:
-                self._camera_set = self._frame_camera()
+                self._camera_set = self.nodes.frame_camera()
 
     def _rebuild(self) -> None:
         poses = FramePoses(self.model, self.root)
@@ -173,21 +175,6 @@ class Viewer:
             f"**{self.title}** · version {self.model.version} · {len(self.nodes.nodes)} "
             f"frames · {n_dofs} DoFs · update {self.updates}"
         )
-
-    def _frame_camera(self) -> bool:
-        bounds = self.nodes.bounds()
-        if bounds is None:
-            return False
-        lo, hi = bounds
-        centre = (lo + hi) / 2
-        size = max(float(np.max(hi - lo)), 1.0)
-        camera = self.server.initial_camera
-        camera.look_at = tuple(centre)
-        camera.position = eye = tuple(centre + np.array([0.7, -1.0, 0.6]) * size)
-        for client in self.server.get_clients().values():
-            client.camera.look_at = tuple(centre)
-            client.camera.position = eye
-        return True
 
     def close(self) -> None:
         """Stop the viewer's thread and its web server (idempotent)."""
