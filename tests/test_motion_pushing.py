@@ -78,6 +78,13 @@ def test_the_closed_loop_works_with_any_period(boxes, dt):
     assert c.last_terms["distance"] > -1e-6
 
 
+@pytest.mark.parametrize("navigation", ["cross", "linear", "cubic"])
+def test_every_navigation_variant_closes_the_lid(boxes, navigation):
+    for hold in (False, True):
+        c = controller(boxes, navigation=navigation, hold_navigation=hold)
+        assert c.run({A: 0.0, B: 0.1, X: 0.4}).closed
+
+
 def test_runs_are_deterministic(boxes):
     a = controller(boxes).run({A: 0.0, B: 0.05, X: 0.4})
     b = controller(boxes).run({A: 0.0, B: 0.05, X: 0.4})

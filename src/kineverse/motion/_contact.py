@@ -73,11 +73,12 @@ class ContactModel:
     _tangent: list[Any]
     _misalignment: Any
 
-    def navigation(self, kind: Navigation = "cross") -> Any:
+    def navigation(self, kind: Navigation = "cross", *, hold_in_contact: bool = False) -> Any:
         """The distance the robot point should close, eq. 4.30: ‖p + v·s − r‖ with
         v = (cg × n) × n the tangential closing direction reversed (cg = ∂p/∂x towards the
         goal) and s = ‖cg × n‖ (``cross``), d (``linear``) or 2^(−½((d − 0.2)/0.04)²)
-        (``cubic``)."""
+        (``cubic``). ``hold_in_contact`` scales v by 1 − c: in contact the target is the
+        contact point itself, so a flipping normal cannot swing it around the handle."""
         if kind == "cross":
             scale = self._misalignment
         elif kind == "linear":
@@ -86,6 +87,8 @@ class ContactModel:
             scale = km.power(2.0, -0.5 * ((self.distance - 0.2) / 0.04) ** 2)
         else:
             raise KineverseError(f"unknown navigation {kind!r}; choose {', '.join(NAVIGATION)}")
+        if hold_in_contact:
+            scale = scale * (1 - self.in_contact)
         gap = [p + t * scale - r for p, t, r in zip(self.p, self._tangent, self.r, strict=True)]
         return km.sqrt(gap[0] ** 2 + gap[1] ** 2 + gap[2] ** 2 + 1e-12)
 

@@ -54,6 +54,8 @@ class PushingController:
         bodies: the object's bodies the contact may use (default: all moving with target).
         navigation: ``"cross"`` (eq. 4.30), ``"linear"`` or ``"cubic"``.
         threshold / offset / keep_contact: see :func:`~kineverse.motion.contact_model`.
+        hold_navigation: in contact, aim at the contact point itself (no tangential shift,
+            :meth:`~kineverse.motion.ContactModel.navigation`).
         ki_reach / ki_close: integral gains [1/s²] of the reach and close goals (the
             original's 0.01 per 0.1 s iteration is 0.1).
         closed_tolerance: |x − goal| below which the object counts as closed.
@@ -81,6 +83,7 @@ class PushingController:
         threshold: float = 0.01,
         offset: float = 0.0,
         keep_contact: bool = True,
+        hold_navigation: bool = False,
         ki_reach: float = 0.1,
         ki_close: float = 0.0,
         exp_factor: float = 1.1,
@@ -154,7 +157,7 @@ class PushingController:
         constraints.update(self.contact.constraints)
         i_reach = km.Position("contact/reach_integral")
         i_close = km.Position("contact/close_integral")
-        g = self.contact.navigation(navigation)
+        g = self.contact.navigation(navigation, hold_in_contact=hold_navigation)
         reach = -(g + ki_reach * i_reach)
         close = -(target - goal) - ki_close * i_close
         soft = [
