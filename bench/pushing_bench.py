@@ -41,6 +41,9 @@ def variant(world, parts, name: str) -> dict:
         "iteration_ms_median": round(
             float(np.median(np.concatenate([r.seconds for r in runs])) * 1e3), 4
         ),
+        "geometry_ms_median": round(
+            float(np.median(np.concatenate([r.geometry_seconds for r in runs])) * 1e3), 4
+        ),
         "oscillations": sum(r.oscillations for r in runs),
         "not_closed": [r.part for r in runs if not r.closed],
     }

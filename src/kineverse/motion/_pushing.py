@@ -6,7 +6,6 @@ expressions, the collision scene the contact points, the contact model the rows.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,26 +15,14 @@ import numpy as np
 
 from .. import math as km
 from ..errors import KineverseError
-from ..kinematics import DiffDriveJoint, OmniBaseJoint, bodies_moving_with, frame_symbols, frames
-from ..model import Constraint, Model, Path, PathLike
+from ..kinematics import bodies_moving_with, frame_symbols
+from ..model import Model, Path, PathLike
 from ._contact import Navigation, contact_model, rate
 from ._integrator import Integrator
-from ._qp import ControlledValue, QPController, SoftConstraint
+from ._pushing_problem import robot_problem
+from ._qp import QPController, SoftConstraint
 
 __all__ = ["PushResult", "PushingController"]
-
-
-def _polygon(base: OmniBaseJoint, sides: int = 8) -> dict[str, Constraint]:
-    """‖(ẋ, ẏ)‖ ≤ v as the inscribed regular polygon: |ẋ cos φ + ẏ sin φ| ≤ v cos(π/sides)."""
-    x, y, _ = (s.derivative() for s in base.dofs())
-    v = float(base.linear_speed or 0.0) * math.cos(math.pi / sides)
-    out = {}
-    for k in range(sides // 2):
-        phi = 2 * math.pi * k / sides
-        out[f"{base.name}/linear_speed_{k}"] = Constraint(
-            -v, v, math.cos(phi) * x + math.sin(phi) * y
-        )
-    return out
 
 
 class PushingController:
@@ -107,41 +94,16 @@ class PushingController:
         self.bodies = [b for b in self.bodies if b in set(scene.bodies)]
         if not self.bodies:
             raise KineverseError(f"no body with collision geometry moves with {target.name}")
-        joint = model.get(base) if base is not None else None
-        if joint is not None and not isinstance(joint, OmniBaseJoint | DiffDriveJoint):
-            raise KineverseError(f"{base} is a {type(joint).__name__}, not a base joint")
-        positions = set(joints) if joints is not None else set()
-        if joints is None:
-            for path in frames(model, robot):
-                positions |= frame_symbols(model, path)
-        self.rules: dict[km.Symbol, Any] = {}  # rates of positions no velocity commands
-        wheels: tuple[km.Symbol, ...] = ()
-        if isinstance(joint, DiffDriveJoint):
-            positions -= set(joint.dofs())
-            wheels = joint.wheels
-            self.rules = {
-                s: km.tangent(e) for s, e in zip(joint.dofs(), joint.coordinates(), strict=True)
-            }
-        positions.add(target)
-        ordered = sorted(positions, key=lambda s: s.name)
-        velocities = [s.derivative() for s in ordered] + list(wheels)
-        constraints: dict[Any, Constraint] = dict(
-            model.constraints_affecting(set(ordered) | set(velocities))
+        self.controlled, constraints, self.rules = robot_problem(
+            model,
+            scene,
+            robot=robot,
+            base=base,
+            joints=joints,
+            target=target,
+            exp_factor=exp_factor,
+            wheel_weight=wheel_weight,
         )
-        if isinstance(joint, OmniBaseJoint):
-            constraints = {
-                k: c
-                for k, c in constraints.items()
-                if not str(k).startswith(f"{base}/") or not str(k).endswith("linear_speed")
-            }
-            constraints.update(_polygon(joint) if joint.linear_speed else {})
-        counts = {
-            s: sum(s in scene_symbols for scene_symbols in self._body_symbols()) for s in ordered
-        }
-        self.controlled = [
-            ControlledValue(s.derivative(), weight=0.01 * max(1, counts[s]) ** exp_factor)
-            for s in ordered
-        ] + [ControlledValue(w, weight=wheel_weight) for w in wheels]
         u = [c.symbol for c in self.controlled]
         link_pose = scene.pose_expression(self.contact_link)
         object_pose = scene.pose_expression(self.bodies[0])
@@ -203,9 +165,6 @@ class PushingController:
         self.last_terms: dict[str, float] = {}
         self.last_contact: Any = None
         self.last_geometry_seconds = 0.0  # pose update + closest points of the last step
-
-    def _body_symbols(self) -> list[frozenset[km.Symbol]]:
-        return [frame_symbols(self.model, b) for b in self.scene.bodies]
 
     def reset(self) -> None:
         """Forget the integral terms and the closing direction (a new push)."""
