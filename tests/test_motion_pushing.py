@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import kineverse.math as km
+from kineverse.demos import pushing
 from kineverse.errors import KineverseError
 from kineverse.geometry import CollisionScene
 from kineverse.kinematics import Box, RigidBody, Shape
@@ -122,27 +123,15 @@ def test_bad_inputs_are_named(boxes):
 
 @pytest.fixture(scope="module")
 def fetch_kitchen():
-    from kineverse.demos._pushing_world import build
-
-    return build("fetch-omni")
+    return pushing.build("fetch-omni")
 
 
 @pytest.mark.parametrize("part", ["sink_area_left_upper_drawer_handle", "iai_fridge_door_handle"])
 def test_exact_contacts_need_no_offset_in_the_kitchen(fetch_kitchen, part):
     w = fetch_kitchen
     x = w.target(part)
-    c = PushingController(
-        w.model,
-        w.scene,
-        robot=w.prefix,
-        contact_link=w.contact_link,
-        target=x,
-        base=w.base,
-        camera=w.camera,
-        bodies=[f"kitchen/links/{part}"],
-        offset=0.0,
-        normal_smoothing=0.0,  # the measured normal (the default smooths it in contact)
-    )
+    # the measured normal (the default smooths it in contact), no offset
+    c = pushing.controller(w, part, offset=0.0, normal_smoothing=0.0)
     gaps = []
 
     def check(i, state, command):
@@ -165,16 +154,7 @@ def test_a_smoothed_normal_never_overstates_the_gap(fetch_kitchen):
     w = fetch_kitchen
     part = "oven_area_oven_door_handle"
     x = w.target(part)
-    c = PushingController(
-        w.model,
-        w.scene,
-        robot=w.prefix,
-        contact_link=w.contact_link,
-        target=x,
-        base=w.base,
-        camera=w.camera,
-        bodies=[f"kitchen/links/{part}"],
-    )
+    c = pushing.controller(w, part)
     gaps = []
     result = c.run(
         {**w.start, x: 0.4},

@@ -7,7 +7,7 @@ expressions, the collision scene the contact points, the contact model the rows.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -173,11 +173,11 @@ class PushingController:
         self._normal = None
         self.last_terms = {}
 
-    def closed(self, state: dict[km.Symbol, float]) -> bool:
+    def closed(self, state: Mapping[km.Symbol, float]) -> bool:
         """Whether the target is within ``closed_tolerance`` of its goal."""
         return abs(state.get(self.target, 0.0) - self.goal) < self.closed_tolerance
 
-    def step(self, state: dict[km.Symbol, float], dt: float) -> dict[km.Symbol, float]:
+    def step(self, state: Mapping[km.Symbol, float], dt: float) -> dict[km.Symbol, float]:
         """Velocity commands for ``state`` (positions of robot, base and target; missing
         ones count as 0) over a period ``dt`` [s]: geometry query, matrices, solve.
 
@@ -228,7 +228,7 @@ class PushingController:
 
     def run(
         self,
-        state: dict[km.Symbol, float],
+        state: Mapping[km.Symbol, float],
         *,
         dt: float = 0.1,
         iterations: int = 500,
