@@ -9,6 +9,7 @@ import tempfile
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path as FilePath
+from typing import Any
 
 import coal
 import numpy as np
@@ -18,8 +19,17 @@ from ..errors import GeometryError
 
 __all__ = ["Decomposition", "bvh_of", "decompose", "hull_of"]
 
-#: CoACD's settings: concavity threshold and no remeshing (keeps thin walls thin).
-COACD_SETTINGS = {"threshold": 0.05, "preprocess_mode": "off", "seed": 0}
+#: CoACD's settings: concavity threshold 0.02, no remeshing (keeps thin walls thin) and a
+#: smaller tree search than CoACD's default (the IAI kitchen's 0.6 m drawer: 32 parts in
+#: 13 s, distance error p99 0.18 mm; with threshold 0.05: 11 parts, p99 6.8 mm).
+COACD_SETTINGS = {
+    "threshold": 0.02,
+    "preprocess_mode": "off",
+    "mcts_iterations": 60,
+    "mcts_nodes": 10,
+    "resolution": 1000,
+    "seed": 0,
+}
 
 
 @dataclass(frozen=True)
@@ -96,52 +106,114 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, *, name: str = "mesh") ->
     return Decomposition(tuple(parts), errors)
 
 
-def _run_coacd(vertices: np.ndarray, faces: np.ndarray, name: str) -> list[np.ndarray]:
+def _coacd_parts(vertices: np.ndarray, faces: np.ndarray, settings: dict) -> list[np.ndarray]:
+    """CoACD's convex parts' vertices (run in a child process: CoACD can crash on
+    non-manifold input, which must not take the caller's process down)."""
     import coacd
 
     coacd.set_log_level("error")
-    try:
-        found = coacd.run_coacd(
-            coacd.Mesh(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)),
-            **COACD_SETTINGS,
-        )
-    except Exception as exc:  # CoACD raises plain RuntimeErrors
-        raise GeometryError(f"convex decomposition of {name} failed: {exc}") from exc
-    parts = []
-    for points, _ in found:
-        points = np.asarray(points, dtype=float)
-        if len(points) >= 4 and np.linalg.matrix_rank(points - points.mean(0), tol=1e-9) == 3:
-            parts.append(points)
+    found = coacd.run_coacd(coacd.Mesh(vertices, faces), **settings)
+    return [np.asarray(points, dtype=float) for points, _ in found]
+
+
+def _run_coacd(vertices: np.ndarray, faces: np.ndarray, name: str) -> list[np.ndarray]:
+    """CoACD with :data:`COACD_SETTINGS`; if it fails or crashes, once more with its
+    manifold preprocessing (remeshing) switched on."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    args = (np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64))
+    problems = []
+    found: list[np.ndarray] = []
+    for settings in (COACD_SETTINGS, {**COACD_SETTINGS, "preprocess_mode": "on"}):
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
+            try:
+                found = pool.submit(_coacd_parts, *args, settings).result()
+                break
+            except BrokenProcessPool:
+                problems.append(f"CoACD crashed (preprocess {settings['preprocess_mode']})")
+            except Exception as exc:  # CoACD raises plain RuntimeErrors
+                problems.append(f"{exc} (preprocess {settings['preprocess_mode']})")
+    else:
+        raise GeometryError(f"convex decomposition of {name} failed: {'; '.join(problems)}")
+    parts = [
+        p for p in found if len(p) >= 4 and np.linalg.matrix_rank(p - p.mean(0), tol=1e-9) == 3
+    ]
     if not parts:
         raise GeometryError(f"convex decomposition of {name} gave no solid part")
     return parts
 
 
+def _free_space(vertices: np.ndarray, tri: np.ndarray, area: np.ndarray, rng: Any) -> Any:
+    """A test "is this point outside the mesh's solid", for meshes that need not be
+    closed: the surface rasterised into voxels (edge ≈ 1/100 of the mesh) and thickened by
+    one voxel, the enclosed
+    voxels filled; free = neither surface nor enclosed (a hollow open to the outside, like
+    a drawer, is free)."""
+    from scipy.ndimage import binary_dilation, binary_fill_holes
+
+    lo, hi = vertices.min(0), vertices.max(0)
+    pitch = max(float((hi - lo).max()) / 100, 1e-4)
+    lo = lo - 2 * pitch
+    shape = np.ceil((hi - lo) / pitch).astype(int) + 3
+    count = int(min(2e6, max(1e4, 20 * area.sum() / pitch**2)))
+    face = rng.choice(len(tri), count, p=area / area.sum())
+    u, v = rng.random((2, count))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    t = tri[face]
+    surface_points = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+    grid = np.zeros(shape, dtype=bool)
+    grid[tuple(((surface_points - lo) / pitch).astype(int).T)] = True
+    solid = binary_fill_holes(binary_dilation(grid))  # dilated: no gaps to leak through
+
+    def free(points: np.ndarray) -> np.ndarray:
+        cell = np.floor((points - lo) / pitch).astype(int)
+        inside = np.all((cell >= 0) & (cell < shape), axis=1)
+        out = np.ones(len(points), dtype=bool)
+        out[inside] = ~solid[tuple(cell[inside].T)]
+        return out
+
+    return free, pitch
+
+
 def measure_error(
     vertices: np.ndarray, faces: np.ndarray, parts: list[np.ndarray], samples: int = 400
 ) -> np.ndarray:
-    """d_parts − d_mesh [m] at ``samples`` query points: points on the surface pushed
-    1–100 mm out along their face normals (free space next to the mesh, inside hollows
-    too), distances exact (mesh as a triangle BVH, parts as convex hulls)."""
+    """d_parts − d_mesh [m] at ``samples`` query points in free space around the mesh:
+    points on the surface pushed 2 voxels to 100 mm along either side of their face's
+    normal, kept where they are outside the solid (inside hollows too, see
+    :func:`_free_space`); distances exact (mesh as a triangle BVH, parts as hulls)."""
     rng = np.random.default_rng(0)
     tri = vertices[faces]
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(normal, axis=1)
     good = area > 1e-12
-    tri, normal, area = tri[good], normal[good] / area[good, None], area[good]
-    face = rng.choice(len(tri), samples, p=area / area.sum())
-    u, v = rng.random((2, samples))
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    t = tri[face]
-    points = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
-    points += normal[face] * rng.uniform(0.001, 0.1, samples)[:, None]
+    tri, normal, area = tri[good], normal[good] / area[good, None], area[good] / 2
+    free, pitch = _free_space(vertices, tri, area, rng)
+    points = np.zeros((0, 3))
+    for _ in range(20):  # draw until there are enough free points
+        n = 4 * samples
+        face = rng.choice(len(tri), n, p=area / area.sum())
+        u, v = rng.random((2, n))
+        flip = u + v > 1
+        u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+        t = tri[face]
+        p = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+        side = rng.choice([-1.0, 1.0], n)[:, None]
+        p += side * normal[face] * rng.uniform(2 * pitch, max(0.1, 3 * pitch), n)[:, None]
+        points = np.concatenate([points, p[free(p)]])
+        if len(points) >= samples:
+            break
+    points = points[:samples]
     probe = coal.CollisionObject(coal.Sphere(1e-4))
     mesh = coal.CollisionObject(bvh_of(vertices, faces))
     convex = [coal.CollisionObject(hull_of(p)) for p in parts]
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     request.enable_signed_distance = True
-    errors = np.empty(samples)
+    errors = np.empty(len(points))
     for k, p in enumerate(points):
         probe.setTranslation(p)
         result.clear()

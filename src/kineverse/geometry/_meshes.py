@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import coal
 import numpy as np
 
 from ..errors import GeometryError
 from ..kinematics import Box, Capsule, Cylinder, Geometry, Mesh, Sphere
+from ._decompose import Decomposition, bvh_of, decompose, hull_of
 
 __all__ = ["MeshCache", "MeshMode"]
 
-MeshMode = Literal["hull", "bvh"]
+#: How a mesh becomes coal geometry: its convex hull, a triangle BVH (exact), its convex
+#: decomposition (CoACD parts), or ``auto``: the decomposition where its measured error
+#: is within the cache's ``tolerance``, else the BVH.
+MeshMode = Literal["hull", "bvh", "decomposition", "auto"]
+MESH_MODES: tuple[str, ...] = get_args(MeshMode)
 
 
 def _load(filename: str) -> tuple[np.ndarray, np.ndarray]:
@@ -32,25 +37,40 @@ def _load(filename: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 class MeshCache:
-    """Coal geometries by (file, scale, mode): a file is read once for all bodies using it."""
+    """Coal geometries by (file, scale, mode): a file is read once for all bodies using it.
 
-    def __init__(self) -> None:
+    ``tolerance`` [m]: the largest 99th-percentile distance error of a decomposition that
+    ``"auto"`` accepts (2 mm by default).
+    """
+
+    def __init__(self, *, tolerance: float = 0.002) -> None:
+        self.tolerance = tolerance
         self._raw: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self._geometries: dict[tuple[str, tuple[float, ...], str], Any] = {}
+        self._geometries: dict[tuple[str, tuple[float, ...], str], list[Any]] = {}
+        self._decompositions: dict[tuple[str, tuple[float, ...]], Decomposition] = {}
 
     def __len__(self) -> int:
         return len(self._geometries)
 
     def geometry(self, geometry: Geometry, mode: MeshMode) -> Any:
-        """The coal geometry of a primitive or a mesh (as a convex hull or a triangle BVH)."""
+        """The coal geometry of a primitive or a mesh as one convex hull or triangle BVH
+        (a decomposition has several parts: :meth:`geometries`)."""
+        if mode not in ("hull", "bvh"):
+            raise GeometryError(f"geometry() builds one hull or BVH, not {mode!r}: geometries()")
+        return self.geometries(geometry, mode)[0]
+
+    def geometries(self, geometry: Geometry, mode: MeshMode) -> list[Any]:
+        """The coal geometries standing for ``geometry``: one, or a mesh's convex parts."""
+        if mode not in MESH_MODES:
+            raise GeometryError(f"unknown mesh mode {mode!r}; one of {MESH_MODES}")
         if isinstance(geometry, Box):
-            return coal.Box(*geometry.size)
+            return [coal.Box(*geometry.size)]
         if isinstance(geometry, Sphere):
-            return coal.Sphere(geometry.radius)
+            return [coal.Sphere(geometry.radius)]
         if isinstance(geometry, Cylinder):
-            return coal.Cylinder(geometry.radius, geometry.length)
+            return [coal.Cylinder(geometry.radius, geometry.length)]
         if isinstance(geometry, Capsule):
-            return coal.Capsule(geometry.radius, geometry.length)
+            return [coal.Capsule(geometry.radius, geometry.length)]
         if isinstance(geometry, Mesh):
             key = (geometry.filename, geometry.scale, mode)
             found = self._geometries.get(key)
@@ -59,22 +79,36 @@ class MeshCache:
             return found
         raise GeometryError(f"no collision geometry for {type(geometry).__name__}")
 
-    def geometries(self, geometry: Geometry, mode: MeshMode) -> list[Any]:
-        """The coal geometries standing for ``geometry``: one, or a mesh's convex parts."""
-        return [self.geometry(geometry, mode)]
+    def decomposition(self, mesh: Mesh) -> Decomposition:
+        """The convex decomposition of ``mesh`` (scale applied) and its measured error;
+        computed once per mesh content (CoACD, seconds for a furniture mesh) and cached on
+        disk by content hash."""
+        key = (mesh.filename, mesh.scale)
+        found = self._decompositions.get(key)
+        if found is None:
+            vertices, faces = self._vertices(mesh)
+            found = self._decompositions[key] = decompose(vertices, faces, name=mesh.filename)
+        return found
 
-    def _mesh(self, mesh: Mesh, mode: MeshMode) -> Any:
+    def chosen_mode(self, mesh: Mesh, mode: MeshMode) -> MeshMode:
+        """``mode``, with ``"auto"`` resolved for ``mesh``."""
+        if mode != "auto":
+            return mode
+        accurate = self.decomposition(mesh).error_percentiles()["p99"] <= self.tolerance * 1e3
+        return "decomposition" if accurate else "bvh"
+
+    def _vertices(self, mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
         raw = self._raw.get(mesh.filename)
         if raw is None:
             raw = self._raw[mesh.filename] = _load(mesh.filename)
         vertices, faces = raw
-        vertices = vertices * np.asarray(mesh.scale)
-        bvh = coal.BVHModelOBBRSS()
-        bvh.beginModel(len(faces), len(vertices))
-        bvh.addVertices(vertices)
-        bvh.addTriangles(faces)
-        bvh.endModel()
+        return vertices * np.asarray(mesh.scale), faces
+
+    def _mesh(self, mesh: Mesh, mode: MeshMode) -> list[Any]:
+        mode = self.chosen_mode(mesh, mode)
+        if mode == "decomposition":
+            return [hull_of(part) for part in self.decomposition(mesh).parts]
+        vertices, faces = self._vertices(mesh)
         if mode == "bvh":
-            return bvh
-        bvh.buildConvexHull(True, "Qt")  # buildConvexRepresentation would not compute a hull
-        return bvh.convex
+            return [bvh_of(vertices, faces)]
+        return [hull_of(vertices, faces)]

@@ -1,0 +1,108 @@
+"""Convex decomposition (CoACD) as a mesh mode: hollows stay free, cached on disk by
+content hash, accuracy measured against the exact BVH, "auto" choosing per mesh, typed
+errors for degenerate meshes."""
+
+import numpy as np
+import pytest
+
+import kineverse.math as km
+from kineverse.errors import GeometryError
+from kineverse.geometry import CollisionScene, MeshCache
+from kineverse.kinematics import Mesh, RigidBody, Shape, Sphere
+from kineverse.model import Create, Model
+from robots import SHARED
+
+HANDLE = SHARED / "iai_kitchen/meshes/handles/Handle60.obj"
+x = km.Position("probe/x")
+
+
+def probe_scene(mesh_file, mode):
+    m = Model()
+    m.append("world", Create("world", {}))
+    m.append(
+        "probe",
+        Create(
+            "world/probe",
+            RigidBody(pose=km.translation(x, 0, 0), collisions=(Shape(Sphere(0.003)),)),
+        ),
+    )
+    m.append("box", Create("world/box", RigidBody(collisions=(Shape(Mesh(str(mesh_file))),))))
+    return m, CollisionScene(m, mesh_modes={"world/box": mode})
+
+
+def test_a_finger_behind_a_decomposed_handle_bar_keeps_its_true_gap(tmp_cache):
+    """The handle is a U (bar on two posts): its hull swallows the gap behind the bar,
+    its convex parts keep it like the exact mesh."""
+    scenes = {mode: probe_scene(HANDLE, mode)[1] for mode in ("bvh", "decomposition", "hull")}
+    for scene in scenes.values():
+        scene.update({x: -0.03})  # behind the bar (x ≈ 0), before the drawer front
+    d = {mode: s.closest_points("world/probe", "world/box").distance for mode, s in scenes.items()}
+    assert d["bvh"] > 0.01 and abs(d["decomposition"] - d["bvh"]) < 2e-3
+    assert d["hull"] < 0
+    assert len(scenes["decomposition"].objects("world/box")) >= 2
+
+
+def test_the_decomposition_is_cached_on_disk_by_content(tmp_path, tmp_cache, monkeypatch):
+    box = HANDLE
+    first = MeshCache().decomposition(Mesh(str(box)))
+    files = list((tmp_cache / "coacd").glob("*.npz"))
+    assert len(files) == 1
+    import kineverse.geometry._decompose as decompose
+
+    def fail(*args, **kwargs):
+        raise AssertionError("CoACD ran although the decomposition is cached")
+
+    monkeypatch.setattr(decompose, "_run_coacd", fail)
+    copy = tmp_path / "copy.obj"
+    copy.write_bytes(box.read_bytes())  # same content, other file: same cache entry
+    again = MeshCache().decomposition(Mesh(str(copy)))
+    assert len(again.parts) == len(first.parts)
+    for a, b in zip(first.parts, again.parts, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(first.errors, again.errors)
+    with pytest.raises(AssertionError, match="CoACD ran"):  # other content: computed anew
+        MeshCache().decomposition(Mesh(str(copy), scale=(2.0, 2.0, 2.0)))
+    assert list((tmp_cache / "coacd").glob("*.npz")) == files
+
+
+def test_the_measured_error_is_that_of_exact_queries(tmp_path, tmp_cache):
+    cache = MeshCache()
+    decomposition = cache.decomposition(Mesh(str(HANDLE)))
+    stats = decomposition.error_percentiles()
+    assert len(decomposition.errors) == 400
+    assert stats["p50"] <= stats["p99"] <= stats["max"] < 20
+    # the error at a query point is d(parts) − d(mesh): check one point by hand
+    _, exact = probe_scene(HANDLE, "bvh")
+    _, parts = probe_scene(HANDLE, "decomposition")
+    for scene in (exact, parts):
+        scene.update({x: -0.05})
+    gap = (
+        parts.closest_points("world/probe", "world/box").distance
+        - exact.closest_points("world/probe", "world/box").distance
+    )
+    assert abs(gap) <= stats["max"] * 1e-3 + 1e-9
+
+
+def test_auto_uses_the_decomposition_only_where_it_is_accurate(tmp_path, tmp_cache):
+    box = Mesh(str(HANDLE))
+    assert MeshCache().chosen_mode(box, "auto") == "decomposition"
+    strict = MeshCache(tolerance=1e-9)  # nothing is that accurate
+    if strict.decomposition(box).error_percentiles()["p99"] > 1e-6:
+        assert strict.chosen_mode(box, "auto") == "bvh"
+    assert MeshCache().chosen_mode(box, "hull") == "hull"
+
+
+def test_a_degenerate_mesh_is_a_typed_error_and_the_scene_stays(tmp_path, tmp_cache):
+    flat = tmp_path / "flat.obj"
+    flat.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n")
+    box = HANDLE
+    m, scene = probe_scene(box, "decomposition")
+    m.append("flat", Create("world/flat", RigidBody(collisions=(Shape(Mesh(str(flat))),))))
+    with pytest.warns(RuntimeWarning, match="left out"):
+        m.dispatch_events()
+    assert "flat.obj" in {str(k): v for k, v in scene.errors.items()}["world/flat"]
+    assert set(map(str, scene.bodies)) == {"world/probe", "world/box"}
+    scene.update({x: -0.03})
+    assert scene.closest_points("world/probe", "world/box").distance > 0.01
+    with pytest.raises(GeometryError, match="unknown mesh mode"):
+        MeshCache().geometries(Mesh(str(box)), "voxels")  # type: ignore[arg-type]
