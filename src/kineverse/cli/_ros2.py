@@ -18,10 +18,10 @@ def run_ros2(args: argparse.Namespace) -> int:
     session = _session(args)
     ros_session: Any = None
     try:
-        if args.rmw == "zenoh" and args.ros_connect:
-            from ..network import open_session
+        if args.rmw == "zenoh":
+            from ..interop.ros2 import ros_zenoh_session
 
-            ros_session = open_session(connect=[args.ros_connect])
+            ros_session = ros_zenoh_session(connect=[args.ros_connect or args.connect])
         bridge = Ros2Bridge(
             session,
             args.world,
@@ -96,8 +96,8 @@ def add_commands(commands: Any) -> None:
         "--ros-connect",
         default=None,
         metavar="ENDPOINT",
-        help="--rmw zenoh: the ROS side's Zenoh router (rmw_zenohd: tcp/127.0.0.1:7447); "
-        "default: the model server's session",
+        help="--rmw zenoh: the ROS side's Zenoh endpoint, e.g. rmw_zenohd's "
+        "tcp/127.0.0.1:7447 (default: --connect)",
     )
     _connection(p)
     p.set_defaults(run=run_ros2)

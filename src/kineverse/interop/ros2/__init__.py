@@ -28,6 +28,13 @@ from ._msgs import ros_type_name as ros_type_name
 from ._names import Naming as Naming
 from ._names import robot_description as robot_description
 from ._qos import qos as qos
+from ._rmw_zenoh import ZenohTransport as ZenohTransport
+from ._rmw_zenoh import attachment as attachment
+from ._rmw_zenoh import liveliness_token as liveliness_token
+from ._rmw_zenoh import parse_attachment as parse_attachment
+from ._rmw_zenoh import qos_keyexpr as qos_keyexpr
+from ._rmw_zenoh import ros_zenoh_session as ros_zenoh_session
+from ._rmw_zenoh import topic_keyexpr as topic_keyexpr
 from ._type_hash import type_description as type_description
 from ._type_hash import type_hash as type_hash
 

@@ -75,8 +75,8 @@ class Ros2Bridge:
             format on ``ros_session``; untested against a real rmw_zenoh node).
         domain_id: the ROS domain (``ROS_DOMAIN_ID``).
         dds_config: Cyclone XML or file (default ``CYCLONEDDS_URI``).
-        ros_session: Zenoh session of the ROS side for ``rmw="zenoh"`` (default:
-            ``session``).
+        ros_session: Zenoh session of the ROS side for ``rmw="zenoh"``, with timestamping
+            enabled (:func:`ros_zenoh_session`).
     """
 
     def __init__(
@@ -135,7 +135,14 @@ class Ros2Bridge:
 
             return DdsTransport(domain_id, config=config)
         if rmw == "zenoh":
-            raise KineverseError("rmw 'zenoh' needs the bridge's Zenoh session: use rmw='zenoh'")
+            from ._rmw_zenoh import ZenohTransport
+
+            if ros_session is None:
+                raise KineverseError(
+                    "rmw 'zenoh' needs ros_session: a Zenoh session on the ROS side's network "
+                    "with timestamping, e.g. ros_zenoh_session(connect=['tcp/127.0.0.1:7447'])"
+                )
+            return ZenohTransport(ros_session, domain_id, node_name=node_name)
         raise KineverseError(f"unknown rmw {rmw!r}: choose 'dds' or 'zenoh'")
 
     def _mark(self, _paths: Any = None) -> None:
