@@ -295,3 +295,31 @@ def test_type_hashes_equal_the_ones_ros2_generated(domain):
             assert type_hash(cls) == reference, ros_type
             checked += 1
     assert checked >= 8
+
+
+def test_the_benchmark_prints_exactly_the_issues_keys():
+    """bench/ros2_bench.py on small settings (the figures are not asserted: timing)."""
+    import subprocess
+
+    bench = pathlib.Path(__file__).resolve().parents[1] / "bench" / "ros2_bench.py"
+    out = subprocess.run(
+        [sys.executable, str(bench), "--json", "--pings", "20", "--seconds", "1"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    result = json.loads(out.stdout)
+    assert set(result) == {
+        "joint_state_roundtrip_us",
+        "rclpy_roundtrip_us",
+        "tf_rate_hz",
+        "tf_rate_requested_hz",
+        "frames_per_message",
+    }
+    assert (
+        set(result["joint_state_roundtrip_us"])
+        == set(result["rclpy_roundtrip_us"])
+        == {"p50", "p99"}
+    )
+    assert result["tf_rate_hz"] > 0 and result["frames_per_message"] > 40

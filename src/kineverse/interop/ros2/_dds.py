@@ -9,10 +9,11 @@ context does.
 from __future__ import annotations
 
 import threading
+import warnings
 from collections.abc import Callable
 from typing import Any
 
-from cyclonedds.core import Listener, Policy, Qos
+from cyclonedds.core import DDSException, Listener, Policy, Qos
 from cyclonedds.domain import Domain, DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
@@ -23,6 +24,41 @@ from ._config import bridge_config
 from ._qos import Profile, qos
 
 __all__ = ["DdsTransport", "dds_topic_name"]
+
+
+_domains: dict[int, list[Any]] = {}  # domain id → [Domain or None, users]
+_domains_lock = threading.Lock()
+
+
+def _open_domain(domain_id: int, config: str) -> Any:
+    """The process' Cyclone domain ``domain_id``, created with ``config`` by its first
+    user; later users share it (its configuration is the first one's)."""
+    with _domains_lock:
+        entry = _domains.get(domain_id)
+        if entry is None:
+            try:
+                entry = [Domain(domain_id, config), 0]
+            except DDSException:  # created implicitly by a participant outside the bridge
+                warnings.warn(
+                    f"DDS domain {domain_id} already exists in this process: its configuration "
+                    "is used (the bridge's, incl. the Fast DDS compatibility setting, is not)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+                entry = [None, 0]
+            _domains[domain_id] = entry
+        entry[1] += 1
+        return entry[0]
+
+
+def _close_domain(domain_id: int) -> None:
+    with _domains_lock:
+        entry = _domains[domain_id]
+        entry[1] -= 1
+        if entry[1] == 0:
+            del _domains[domain_id]
+            if entry[0] is not None:
+                entry[0].__del__()
 
 
 def dds_topic_name(topic: str) -> str:
@@ -45,7 +81,7 @@ class DdsTransport:
         if not 0 <= int(domain_id) <= 232:
             raise KineverseError(f"ROS domain id must be 0…232, got {domain_id}")
         self.domain_id = int(domain_id)
-        self._domain = Domain(self.domain_id, bridge_config(config))
+        self._domain = _open_domain(self.domain_id, bridge_config(config))
         self.participant = DomainParticipant(
             self.domain_id, qos=Qos(Policy.Userdata(b"enclave=/;"))
         )
@@ -88,7 +124,8 @@ class DdsTransport:
     def close(self) -> None:
         """Delete the readers, writers, topics, the participant and the domain (Cyclone's
         Python entities live until deleted explicitly)."""
-        entities = [*self._entities, *self._topics.values(), self.participant, self._domain]
+        entities = [*self._entities, *self._topics.values(), self.participant]
         self._entities, self._topics = [], {}
         for entity in entities:
             entity.__del__()
+        _close_domain(self.domain_id)
