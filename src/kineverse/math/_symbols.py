@@ -119,13 +119,15 @@ class Symbol(Expr):
         """The symbol one order up (position → velocity ... jerk → snap)."""
         if self.order + 1 >= len(ORDER_NAMES):
             raise SymbolError(f"{self.name}: there is no derivative beyond snap")
-        return Symbol.of(self.dof, self.order + 1)
+        found = _by_key.get((self.dof, self.order + 1))  # dof is normalised already
+        return found if found is not None else Symbol.of(self.dof, self.order + 1)
 
     def integral(self) -> Symbol:
         """The symbol one order down (velocity → position ...)."""
         if self.order == 0:
             raise SymbolError(f"{self.name}: there is no integral below position")
-        return Symbol.of(self.dof, self.order - 1)
+        found = _by_key.get((self.dof, self.order - 1))  # dof is normalised already
+        return found if found is not None else Symbol.of(self.dof, self.order - 1)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.dof!r})"
