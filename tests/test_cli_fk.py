@@ -71,3 +71,24 @@ def test_a_multi_dof_joints_coordinates_are_set_by_joint_slash_coordinate():
     assert np.allclose(poses["base_link"][:2, 0], [0, 1])
     with pytest.raises(KineverseError, match=r"DoFs: .*base/x, base/y, base/theta"):
         fk.vector({"base/z": 1.0})
+
+
+MISSING_MESH = """<robot name="m">
+  <link name="base"><collision><geometry><mesh filename="gone.stl"/></geometry></collision></link>
+  <link name="arm"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
+    <limit lower="-1" upper="1" velocity="1" effort="1"/></joint>
+</robot>"""
+
+
+def test_inspect_warns_about_a_missing_collision_mesh_fk_needs_no_meshes(tmp_path, capsys):
+    urdf = tmp_path / "m.urdf"
+    urdf.write_text(MISSING_MESH)
+    assert main(["inspect", str(urdf)]) == 0
+    err = capsys.readouterr().err
+    assert "kineverse: warning:" in err and "gone.stl' not found" in err
+    assert main(["inspect", str(urdf), "--no-meshes"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    assert main(["fk", str(urdf)]) == 1  # a model for computing: missing geometry is an error
+    assert "gone.stl" in capsys.readouterr().err
+    assert main(["fk", str(urdf), "--no-meshes", "--q", "j=0.5"]) == 0

@@ -46,7 +46,14 @@ def _load(args: argparse.Namespace) -> tuple[Model, Path, list[str]]:
     model = Model()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        path = load_urdf(model, args.file, prefix="robot", packages=_packages(args.package))
+        missing = "ignore" if args.no_meshes else ("warn" if args.run is run_inspect else "error")
+        path = load_urdf(
+            model,
+            args.file,
+            prefix="robot",
+            packages=_packages(args.package),
+            missing_meshes=missing,
+        )
     return model, path, [str(w.message) for w in caught]
 
 
@@ -128,7 +135,7 @@ def run_inspect(args: argparse.Namespace) -> int:
 
     show(info["root"], 0)
     for note in notes:
-        print(f"warning: {note}")
+        print(f"kineverse: warning: {note}", file=sys.stderr)
     return 0
 
 
@@ -223,6 +230,11 @@ def add_commands(commands: Any) -> None:
     common.add_argument("file", help="URDF or xacro file")
     add_package_option(common)
     common.add_argument("--json", action="store_true", help="print JSON")
+    common.add_argument(
+        "--no-meshes",
+        action="store_true",
+        help="do not look for mesh files (inspect warns about missing ones by default)",
+    )
     inspect = commands.add_parser(
         "inspect",
         parents=[common],

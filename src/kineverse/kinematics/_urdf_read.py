@@ -70,7 +70,10 @@ class UrdfRobot:
 
 
 class _Reader:
-    def __init__(self, resolver: PackageResolver, strict_meshes: bool) -> None:
+    def __init__(
+        self, resolver: PackageResolver, strict_meshes: bool, missing_meshes: str = "error"
+    ) -> None:
+        self.missing_meshes = missing_meshes
         self.resolver = resolver
         self.strict_meshes = strict_meshes
 
@@ -105,16 +108,17 @@ class _Reader:
                 path = self.resolver.resolve(uri)
             except UrdfError as exc:  # outside the package roots of a confined resolver
                 raise UrdfError(f"{where}: {exc}", element=where) from None
-            if path is None or not is_file(path):
+            if self.missing_meshes != "ignore" and (path is None or not is_file(path)):
                 message = (
                     f"{where}: mesh file {uri[:300]!r} not found"
                     + ("" if path is None else f" (looked at {str(path)[:300]})")
                     + "; set ROS_PACKAGE_PATH or pass packages={name: dir}"
                 )
-                if collision or self.strict_meshes:
+                if (collision and self.missing_meshes == "error") or self.strict_meshes:
                     raise UrdfError(message, element=where)
+                kept = "collision is kept but cannot be checked" if collision else "visual is kept"
                 warnings.warn(
-                    message + " — the visual is kept but cannot be drawn",
+                    message + f" — the {kept}" + ("" if collision else " but cannot be drawn"),
                     RuntimeWarning,
                     stacklevel=6,
                 )
@@ -269,9 +273,12 @@ def parse_urdf(
     copy_visuals_to_collisions: bool = False,
     strict_meshes: bool = False,
     confine_meshes: bool = False,
+    missing_meshes: str = "error",
 ) -> UrdfRobot:
     """Parse and validate URDF text (bytes: UTF-8).
 
+    ``missing_meshes``: what a missing *collision* mesh file is — ``"error"`` (default),
+    ``"warn"``, or ``"ignore"`` (no file is looked for, as check_urdf does).
     ``confine_meshes``: resolve mesh URIs only inside the package roots (``packages``,
     ``ROS_PACKAGE_PATH``, ``base_dir``); see :class:`PackageResolver`. Use it for URDFs
     that arrive over the network.
@@ -292,7 +299,14 @@ def parse_urdf(
     if root.tag != "robot":
         raise UrdfError(f"the root element is <{root.tag}>, expected <robot>", element="robot")
     name = root.get("name") or "robot"
-    reader = _Reader(PackageResolver(packages, base_dir, confined=confine_meshes), strict_meshes)
+    if missing_meshes not in ("error", "warn", "ignore"):
+        raise UrdfError(
+            f"missing_meshes={missing_meshes!r}: choose 'error', 'warn' or 'ignore'",
+            element="document",
+        )
+    reader = _Reader(
+        PackageResolver(packages, base_dir, confined=confine_meshes), strict_meshes, missing_meshes
+    )
     links: dict[str, RigidBody] = {}
     for el in root.findall("link"):
         lname = el.get("name") or ""
@@ -454,12 +468,14 @@ def load_urdf(
     strict_meshes: bool = False,
     confine_meshes: bool = False,
     base_dir: str | os.PathLike[str] | None = None,
+    missing_meshes: str = "error",
 ) -> Path:
     """Load a URDF (file, xacro file or XML string) into ``model`` under ``prefix``.
 
     ``prefix`` defaults to the robot's name. Relative mesh paths and package lookups start
     from the file's directory, or ``base_dir`` for a string. Missing visual meshes warn
-    (``strict_meshes`` makes them errors); missing collision meshes are errors.
+    (``strict_meshes`` makes them errors); missing collision meshes are errors
+    (``missing_meshes="warn"`` or ``"ignore"``: see :func:`parse_urdf`).
     ``confine_meshes`` resolves mesh URIs only inside the package roots (``packages``,
     ``ROS_PACKAGE_PATH``, the file's directory): for URDFs from the network; a user's own
     files load with the default (absolute paths and ``file://`` allowed). Returns the path
@@ -477,6 +493,7 @@ def load_urdf(
         copy_visuals_to_collisions=copy_visuals_to_collisions,
         strict_meshes=strict_meshes,
         confine_meshes=confine_meshes,
+        missing_meshes=missing_meshes,
     )
     try:
         path = Path(prefix) if prefix is not None else Path(escape_part(robot.name))
