@@ -79,7 +79,7 @@ def guarded(call, *, no_open=False):
         assert _watch["seen"] == [], _watch["seen"]
 
 
-# -- URDF --------------------------------------------------------------------------------------------
+# -- URDF ---------------------------------------------------------------------------------------
 SOURCES = {name: URDFS[name].read_text(encoding="utf-8") for name in ("testbot", "panda", "ur5")}
 ATTRIBUTE = re.compile(r'(\w+)="([^"]*)"')
 VALUES = st.sampled_from(
@@ -179,7 +179,7 @@ def test_mutated_real_urdfs_load_or_give_typed_errors(fuzz_examples):
     run(fuzz_examples, urdf_mutations(), body, ci=150, many=4000)
 
 
-# -- Model.load --------------------------------------------------------------------------------------
+# -- Model.load ---------------------------------------------------------------------------------
 def saved_documents():
     """Saved documents of real models: the testbot on a differential drive (custom
     gradient nodes, constraints, dataclasses, paths) and plain data with expressions."""
