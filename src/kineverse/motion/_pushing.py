@@ -222,9 +222,9 @@ class PushingController:
         """Whether doing nothing was feasible in the last solve: no bound of it (box or
         row) excludes 0 by more than ``tolerance`` (the original's equilibrium test)."""
         m = self.qp.last_matrices
-        lower = np.concatenate([m["lb"].ravel(), m["lA"].ravel()])
-        upper = np.concatenate([m["ub"].ravel(), m["uA"].ravel()])
-        return bool(np.all(lower <= tolerance) and np.all(upper >= -tolerance))
+        low = max(m["lb"].max(), m["lA"].max(initial=-np.inf))
+        high = min(m["ub"].min(), m["uA"].min(initial=np.inf))
+        return bool(low <= tolerance and high >= -tolerance)
 
     def run(
         self,
