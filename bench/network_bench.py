@@ -4,8 +4,8 @@ process, two sessions; the late joiners in a process of their own).
 apply → client callback latency (the server's model accepting a batch → the callback of
 a mirror in another session; submit → callback too), the late-joiner snapshot of the PR2
 plus the IAI kitchen, operations per second submitted by one client (one operation per
-batch, no journal), how fast a client notices a SIGKILLed ``kineverse serve``, and the
-raw Zenoh query round trip in the same run for reference.
+batch, without and with a journal), how fast a client notices a SIGKILLed
+``kineverse serve``, and the raw Zenoh query round trip in the same run for reference.
 
 Run: ``python bench/network_bench.py [--json]``
 """
@@ -19,6 +19,7 @@ import socket
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import warnings
@@ -147,6 +148,17 @@ def main() -> None:
         writer.submit([Append(f"o{i}", Set(f"o{i}", i))])
     ops_per_s = n / (time.perf_counter() - start)
 
+    # the same with a journal (each batch: checksummed line, fsync before the reply)
+    with tempfile.TemporaryDirectory() as tmp:
+        journalled = ModelServer(ss, "bench-journal", journal=pathlib.Path(tmp) / "j.jsonl")
+        jwriter = ModelClient(cs, "bench-journal")
+        start = time.perf_counter()
+        for i in range(n):
+            jwriter.submit([Append(f"o{i}", Set(f"o{i}", i))])
+        ops_per_s_journal = n / (time.perf_counter() - start)
+        jwriter.close()
+        journalled.close()
+
     # late-joiner snapshot of the PR2 plus the kitchen
     uploads = [robot_ops("kitchen", "kitchen"), robot_ops("pr2", "pr2")]
     start = time.perf_counter()
@@ -176,6 +188,7 @@ def main() -> None:
         },
         "snapshot_ms": statistics.median(times),
         "ops_per_s": ops_per_s,
+        "ops_per_s_journal": ops_per_s_journal,
         "upload_pr2_kitchen_ms": upload_ms,
         "zenoh_rtt_us": statistics.median(rtts),
         "server_loss_noticed_ms": loss_ms,

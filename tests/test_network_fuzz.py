@@ -14,7 +14,21 @@ from hypothesis import strategies as st
 
 import kineverse.math as km
 from kineverse.errors import KineverseError
-from kineverse.model import DEFAULT_REGISTRY, Append, Apply, Delete, Path, Set, SetConstraint
+from kineverse.model import (
+    DEFAULT_REGISTRY,
+    Append,
+    Apply,
+    Create,
+    Delete,
+    InsertAfter,
+    InsertBefore,
+    Model,
+    Path,
+    Remove,
+    Replace,
+    Set,
+    SetConstraint,
+)
 from kineverse.network import ModelClient, ModelServer, encode_changes, open_session
 from test_network import free_endpoint
 
@@ -297,8 +311,86 @@ def test_mutated_read_requests_get_typed_errors_or_answers(world, fuzz_examples,
     run(fuzz_examples, st.data(), body, ci=30, many=800)
 
 
+numbers = (
+    st.integers(-(2**62), 2**62)
+    | st.sampled_from([0, 1, -1, -8, 7, 10**7, 64, 0.5, -0.0, 1e308, -1e-300])
+    | st.floats(allow_nan=False, allow_infinity=False)
+)
+FUNCTIONS = ["add", "sub", "mul", "truediv", "pow", "neg", "sin", "log", "sqrt", "atan2", "exp"]
+
+
+def semantic_batch(data, model):
+    """A batch of well-formed changes against the model as it is now: operations that
+    may fail when they run (log(-1), pow(-8, 0.5), 10**7 ** 64, reads of nothing), refer
+    to existing or missing tags and paths, or produce values that cannot be sent. (What
+    is drawn does not depend on the model: indices pick its tags and paths.)"""
+    tags = model.tags or ["base"]
+    known = [*[str(p) for p in model.paths()][:50], "n/a", "robot/new", "fresh"]
+    path = st.integers(0, 1000).map(lambda i: known[i % len(known)])
+    old_tag = st.integers(0, 1000).map(lambda i: tags[i % len(tags)])
+    q = km.Position("robot/q")
+    value = numbers | st.text(max_size=4) | st.lists(numbers, max_size=3) | st.just(km.sin(q))
+    arg = numbers | path.map(Path)
+    op = st.one_of(
+        st.builds(Set, path, value),
+        st.builds(Create, path, value),
+        st.builds(Remove, path),
+        st.builds(
+            lambda out, fn, args: Apply(out, fn, tuple(args)),
+            path,
+            st.sampled_from(FUNCTIONS),
+            st.lists(arg, min_size=1, max_size=2),
+        ),
+        st.builds(SetConstraint, path, numbers, numbers, st.just(q) | numbers),
+    )
+    new_tag = st.text("abcxyz", min_size=1, max_size=3)
+    change = st.one_of(
+        st.builds(Append, new_tag, op),
+        st.builds(Replace, old_tag, op),
+        st.builds(Delete, old_tag),
+        st.builds(InsertBefore, old_tag, new_tag, op),
+        st.builds(InsertAfter, old_tag, new_tag, op),
+    )
+    return data.draw(st.lists(change, min_size=1, max_size=3))
+
+
+def test_fuzzed_well_formed_batches_apply_atomically_or_change_nothing(world, fuzz_examples):
+    server, cs, _ = world
+
+    def body(data):
+        before = state(server)
+        try:
+            request = encode_changes(semantic_batch(data, server.model), DEFAULT_REGISTRY)
+            text = json.dumps(request, allow_nan=False)
+        except (KineverseError, ValueError):
+            return  # not even sendable by a client (e.g. a complex number)
+        answer = ask(cs, server.keys.change, text)
+        if check(server, answer, before, "change-well-formed") and answer["changed"]:
+            assert server.model.replay().paths() == server.model.paths()
+            Model.read_snapshot(server.model.snapshot())  # a late joiner can decode it
+
+    run(fuzz_examples, st.data(), body, ci=150, many=3000)
+
+
 def test_the_fuzzed_server_still_serves_and_replays(world):
     server, _, client = world
     version = client.submit([Append("after fuzz", Set("c", 3))])
     assert version == server.model.version and client.get("c") == 3
     assert server.model.replay().paths() == server.model.paths()
+
+
+def test_writing_a_member_its_object_refuses_is_a_typed_error(world):
+    """Found by the well-formed-batch fuzzer: a string written at a constraint's bound
+    raised a raw ValueError from the Constraint's validation."""
+    server, cs, _ = world
+    before = state(server)
+    q = km.Position("own")
+    batch = [
+        Append("own", SetConstraint("own", -1.0, 1.0, q)),
+        Append("bad", Set("own/upper", "x")),
+    ]
+    bad = encode_changes(batch, DEFAULT_REGISTRY)
+    answer = ask(cs, server.keys.change, json.dumps(bad))
+    assert not answer["ok"] and answer["error"]["type"] == "HistoryError"
+    assert "own/upper cannot hold str" in answer["error"]["message"]
+    assert state(server)[0] == before[0] and server.model.data is before[1]

@@ -128,7 +128,12 @@ def _replace_member(container: Any, part: str, value: Any) -> Any:
             )
         if value is MISSING:
             raise LookupError("cannot remove field @; set it instead")
-        return dataclasses.replace(container, **{part: value})
+        try:  # the dataclass validates its members (a Constraint's bound is a number)
+            return dataclasses.replace(container, **{part: value})
+        except (TypeError, ValueError) as exc:
+            raise LookupError(
+                f"@ cannot hold {type(value).__name__} {value!r:.40}: {exc}"
+            ) from None
     raise LookupError(f"the parent of @ holds a {type(container).__name__}, which has no members")
 
 

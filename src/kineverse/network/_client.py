@@ -81,7 +81,7 @@ def _raise(error: Any) -> None:
 def _answer(replies: list[Any]) -> dict[str, Any] | None:
     """The answer among a query's replies: one message, or one reassembled from the
     ``part``/``parts``/``chunk`` replies of a large one."""
-    docs = [parse(r.ok.payload.to_bytes()) for r in replies if r.ok is not None]
+    docs = [parse(r.ok.payload.to_bytes(), strict=False) for r in replies if r.ok is not None]
     if not docs:
         return None
     first = docs[0]
@@ -96,7 +96,7 @@ def _answer(replies: list[Any]) -> dict[str, Any] | None:
     text = "".join(str(chunks[i]) for i in range(count))
     if len(text) > MAX_ANSWER_CHARS:
         raise KineverseError(f"an answer of {len(text)} characters exceeds {MAX_ANSWER_CHARS}")
-    doc = loads(text)
+    doc = loads(text, strict=False)
     if not isinstance(doc, dict):
         raise KineverseError("a reassembled answer is not a JSON object")
     return doc
@@ -142,7 +142,7 @@ class _Peer:
         """A published message: held back while a snapshot is on its way, else applied
         if it comes from the server this mirror synced with."""
         try:
-            doc = parse(sample.payload.to_bytes())
+            doc = parse(sample.payload.to_bytes(), strict=False)
             if type(doc["version"]) is not int:
                 return
         except Exception:

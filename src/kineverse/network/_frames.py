@@ -298,13 +298,13 @@ class FrameListener:
         while time.monotonic() < deadline:
             replies = [r for r in session.get(self.keys.frames_static, timeout=0.5) if r.ok]
             if replies:
-                self._read(parse(replies[0].ok.payload.to_bytes()), dynamic=False)
+                self._read(parse(replies[0].ok.payload.to_bytes(), strict=False), dynamic=False)
                 break
             time.sleep(0.05)
 
     def _on_frames(self, sample: Any) -> None:
         try:
-            doc = parse(sample.payload.to_bytes())
+            doc = parse(sample.payload.to_bytes(), strict=False)
         except Exception:
             return
         self._read(doc, dynamic=str(sample.key_expr) == self.keys.frames)

@@ -162,14 +162,20 @@ def _float(text: str) -> float:
     return value
 
 
-def loads(payload: bytes | str) -> Any:
-    """Strict JSON: no NaN/Infinity, integers within 64 bits, finite floats."""
+def loads(payload: bytes | str, *, strict: bool = True) -> Any:
+    """Strict JSON: no NaN/Infinity, integers within 64 bits, finite floats. Without
+    ``strict`` only NaN/Infinity are refused (for what the server sent: it writes no
+    others, and the number hooks cost a Python call per number)."""
+    if not strict:
+        return json.loads(payload, parse_constant=_reject_constant)
     return json.loads(payload, parse_constant=_reject_constant, parse_int=_int, parse_float=_float)
 
 
-def parse(payload: bytes | str, keys: frozenset[str] | None = None) -> dict[str, Any]:
-    """A message as a dict, checked for size, strict JSON, version and (if ``keys`` is
-    given) its top-level keys.
+def parse(
+    payload: bytes | str, keys: frozenset[str] | None = None, *, strict: bool = True
+) -> dict[str, Any]:
+    """A message as a dict, checked for size, JSON (``strict``: see :func:`loads`),
+    version and (if ``keys`` is given) its top-level keys.
 
     Raises:
         ProtocolError: naming what is wrong; an older client's version is named as such.
@@ -182,7 +188,7 @@ def parse(payload: bytes | str, keys: frozenset[str] | None = None) -> dict[str,
             value=len(payload),
         )
     try:
-        doc = loads(payload)
+        doc = loads(payload, strict=strict)
     except (ValueError, UnicodeDecodeError, RecursionError) as exc:
         if isinstance(exc, KineverseError):
             raise
