@@ -65,6 +65,18 @@ def wait_for(condition, timeout=5.0):
     return condition()
 
 
+def raw_query(session, key, payload, timeout=5.0):
+    """The first answer to a raw query, parsed; retried while no queryable answers (a
+    server just started may not be known to ``session`` yet)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        replies = [r for r in session.get(key, payload=payload, timeout=timeout) if r.ok]
+        if replies or time.monotonic() > deadline:
+            assert replies, f"no answer to {key}"
+            return json.loads(replies[0].ok.payload.to_bytes())
+        time.sleep(0.05)
+
+
 def operations(n):
     changes = [Append("robot", Set("robot", {"limits": {}}))]
     for i in range(n - 1):

@@ -30,7 +30,7 @@ from kineverse.model import (
     SetConstraint,
 )
 from kineverse.network import ModelClient, ModelServer, encode_changes, open_session
-from test_network import free_endpoint
+from test_network import free_endpoint, raw_query
 
 #: modules and callables that fuzzed data names: none may be imported or run
 CANARIES = ["antigravity", "this", "tabnanny", "pickletools", "webbrowser", "turtle"]
@@ -214,9 +214,7 @@ def mutate(text: str, data) -> bytes:
 
 
 def ask(cs, key, payload):
-    replies = list(cs.get(key, payload=payload, timeout=10.0))
-    assert replies and replies[0].ok is not None
-    return json.loads(replies[0].ok.payload.to_bytes())
+    return raw_query(cs, key, payload, timeout=10.0)
 
 
 def check(server, answer, before, kind):

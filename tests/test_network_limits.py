@@ -30,7 +30,7 @@ from kineverse.network import (
     ServerError,
     encode_changes,
 )
-from test_network import net, wait_for  # noqa: F401 - the fixture
+from test_network import net, raw_query, wait_for  # noqa: F401 - the fixture
 
 GATE = threading.Event()
 REGISTRY = DEFAULT_REGISTRY.copy()
@@ -80,11 +80,7 @@ def test_batch_limits_name_the_limit(net):  # noqa: F811
     limited = ModelServer(ss, "small", limits=Limits(batch_changes=3, batch_seconds=0.0))
     try:
         doc = encode_changes([Append(f"a{i}", Set(f"a{i}", i)) for i in range(4)], REGISTRY)
-        answer = json.loads(
-            next(
-                iter(cs.get(limited.keys.change, payload=json.dumps(doc), timeout=5.0))
-            ).ok.payload.to_bytes()
-        )
+        answer = raw_query(cs, limited.keys.change, json.dumps(doc))
         assert answer["error"]["type"] == "LimitError"
         assert answer["error"]["limit"] == "batch_changes"
         client = ModelClient(cs, "small")

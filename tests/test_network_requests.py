@@ -15,13 +15,12 @@ from kineverse.network import (
     ModelServer,
     encode_changes,
 )
-from test_network import net, wait_for  # noqa: F401 - the fixture
+from test_network import net, raw_query, wait_for  # noqa: F401 - the fixture
 
 
 def ask(cs, server, doc):
     payload = doc if isinstance(doc, (str, bytes)) else json.dumps(doc)
-    replies = list(cs.get(server.keys.change, payload=payload, timeout=5.0))
-    return json.loads(replies[0].ok.payload.to_bytes())
+    return raw_query(cs, server.keys.change, payload)
 
 
 def request(changes, **extra):
@@ -163,7 +162,7 @@ def test_an_old_client_is_told_to_update(net):  # noqa: F811
     assert not reply["ok"] and "too old" in reply["error"]["message"]
     assert f"version {PROTOCOL_VERSION}" in reply["error"]["message"]
     for key in (server.keys.snapshot, server.keys.history):
-        answer = json.loads(next(iter(cs.get(key, payload=old, timeout=5.0))).ok.payload.to_bytes())
+        answer = raw_query(cs, key, old)
         assert not answer["ok"] and "too old" in answer["error"]["message"]
 
 
