@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from .. import __version__
 from .._extras import install_hint
 from ..errors import KineverseError
+from ._avoidance import add_demo as add_avoidance_demo
 from ._network import add_commands as add_network_commands
 from ._pushing import add_demo as add_pushing_demo
 from ._ros2 import add_commands as add_ros2_commands
@@ -144,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     gal.set_defaults(run=_demo_gallery)
     add_pushing_demo(demos)
+    add_avoidance_demo(demos)
     add_commands(commands)
     add_network_commands(commands)
     add_tool_commands(commands)

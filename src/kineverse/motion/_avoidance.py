@@ -1,0 +1,197 @@
+"""Collision-avoidance rows for the QP, from the collision scene's closest points.
+
+For the candidate pairs within a query distance of some robot bodies, each row keeps a
+pair's distance above ``d_min`` over the next step:
+
+    d + ḋ·Δt/ξ ≥ d_min,   ḋ = nᵀ (J_a(q) l_a − J_b(q) l_b) u
+
+(ξ = 1: the plain first-order row d + ḋ·Δt ≥ d_min; the default ξ = 0.5 lets a pair
+close at most half its remaining gap per step, a velocity damper that absorbs the
+first-order error of sliding witness points and rotating links)
+with n the unit normal from b to a, l_a / l_b the witness points in their bodies' frames
+and J(q) l the augmented Jacobian of a point fixed on a body (so differential drives and
+any augmented entries take part); a side that no controlled velocity moves contributes
+nothing. The QP sees ``g·u ≥ lower`` with ``g`` and ``lower`` as per-cycle parameters:
+a fixed number of rows (the nearest pairs, unused rows inactive), so the problem's shape
+never changes and DAQP warm-starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..errors import KineverseError
+from ..model import Constraint, Path, PathLike
+from ._qp import _BIG, SoftConstraint
+
+__all__ = ["CollisionAvoidance"]
+
+
+class CollisionAvoidance:
+    """Collision-avoidance rows for :class:`QPController`.
+
+    Args:
+        scene: the collision scene (``kineverse.geometry.CollisionScene``).
+        controlled: the velocities the QP commands (their order is the rows' columns).
+        bodies: the bodies to keep away from everything else (paths, or path prefixes
+            such as ``"pr2/links"``).
+        d_min: the smallest allowed distance [m].
+        query_distance: pairs farther apart than this get no row [m].
+        max_rows: the fixed number of rows (the nearest pairs fill them).
+        weight: ``None`` for hard rows, else soft rows with this slack weight.
+        gain: ξ ∈ (0, 1], the share of the gap to ``d_min`` a pair may close per step.
+        max_speed: the largest separation speed a row demands when a pair is already
+            closer than ``d_min`` [m/s] (keeps hard rows feasible).
+        ignore: bodies whose pairs get no row (e.g. the object a robot pushes);
+            :attr:`ignore` can change between cycles.
+        ignore_rules: also rows for pairs the collision rules skip.
+        against: only pairs whose other body is below one of these prefixes (e.g.
+            ``"kitchen"``); default: any other body, the robot's own included.
+        name: the prefix of the rows' and parameters' names.
+
+    Use: pass :attr:`constraints` (hard) or :attr:`soft` and :attr:`parameters` to the
+    QP; each cycle, after ``scene.update(state)``, pass
+    ``parameter_values(state, dt)`` as (part of) its ``parameters``.
+    """
+
+    def __init__(
+        self,
+        scene: Any,
+        controlled: Sequence[km.Symbol],
+        bodies: Iterable[PathLike] | PathLike,
+        *,
+        d_min: float = 0.02,
+        query_distance: float = 0.1,
+        max_rows: int = 16,
+        weight: float | None = None,
+        gain: float = 0.5,
+        max_speed: float = 0.1,
+        ignore: Iterable[PathLike] = (),
+        ignore_rules: bool = False,
+        against: Iterable[PathLike] | PathLike | None = None,
+        name: str = "avoidance",
+    ) -> None:
+        if not 0 <= d_min < query_distance:
+            raise KineverseError(
+                f"collision avoidance needs 0 ≤ d_min < query_distance, got {d_min}, "
+                f"{query_distance}"
+            )
+        if not 0 < gain <= 1:
+            raise KineverseError(f"collision avoidance needs 0 < gain ≤ 1, got {gain}")
+        if max_rows < 1:
+            raise KineverseError(f"collision avoidance needs max_rows ≥ 1, got {max_rows}")
+        self.scene = scene
+        self.controlled = tuple(controlled)
+        self.d_min, self.query_distance = float(d_min), float(query_distance)
+        self.max_rows, self.max_speed = int(max_rows), float(max_speed)
+        self.gain = float(gain)
+        self.ignore = {Path(b) for b in ignore}
+        self.ignore_rules = ignore_rules
+        wanted = _prefixes(bodies)
+        self.bodies = {b for b in scene.bodies if any(w.is_prefix_of(b) for w in wanted)}
+        others = _prefixes(against) if against is not None else [Path("")]
+        self.others = {b for b in scene.bodies if any(w.is_prefix_of(b) for w in others)}
+        # the scene's broad phase can leave out pairs between two other subtrees
+        self._between = (_common(self.bodies), _common(self.others)) if against else None
+        if not self.bodies:
+            raise KineverseError(f"no body of the collision scene below {wanted}")
+        positions = {s.integral() for s in self.controlled}
+        self._movers = [
+            b
+            for b in scene.bodies
+            if km.is_symbolic(scene.pose_expression(b))
+            and km.free_symbols(scene.pose_expression(b)) & positions
+        ]
+        self._mover_index = {b: i for i, b in enumerate(self._movers)}
+        jacobians = [km.jacobian(scene.pose_expression(b), self.controlled) for b in self._movers]
+        used: set[km.Symbol] = set()
+        for j in jacobians:
+            used |= km.free_symbols(j)
+        self.state_symbols = tuple(sorted(used, key=lambda s: s.name))
+        self._jacobians = km.compile({"J": jacobians}, self.state_symbols) if jacobians else None
+        n_u, k = len(self.controlled), self.max_rows
+        base = f"kineverse/{name}"
+        self._g = [[km.Position(f"{base}/{r}/g{j}") for j in range(n_u)] for r in range(k)]
+        self._lower = [km.Position(f"{base}/{r}/lower") for r in range(k)]
+        #: The parameter symbols, in the order of :meth:`parameter_values`.
+        self.parameters = tuple(s for r in range(k) for s in (*self._g[r], self._lower[r]))
+        rows = []
+        for r in range(k):
+            expr = sum((g * u for g, u in zip(self._g[r], self.controlled, strict=True)), 0.0)
+            rows.append((f"{name}/{r}", self._lower[r], km.as_expr(expr)))
+        self.constraints: dict[str, Constraint] = {}
+        self.soft: list[SoftConstraint] = []
+        for row_name, lower, expr in rows:
+            if weight is None:
+                self.constraints[row_name] = Constraint(lower, _BIG, expr)
+            else:
+                self.soft.append(SoftConstraint(row_name, lower, _BIG, expr, weight))
+        #: The pairs in the rows of the last :meth:`parameter_values` call, nearest first.
+        self.pairs: list[Any] = []
+        self._values = np.zeros(len(self.parameters))
+
+    def _relevant(self, cp: Any) -> bool:
+        a, b = cp.body_a, cp.body_b
+        if a in self.ignore or b in self.ignore:
+            return False
+        return (a in self.bodies and b in self.others) or (b in self.bodies and a in self.others)
+
+    def parameter_values(self, state: Mapping[km.Symbol, float], dt: float) -> np.ndarray:
+        """The rows' parameters for the scene's current configuration (call
+        ``scene.update(state)`` first) and the step ``dt`` [s]: per row the coefficients
+        g (one per controlled velocity) and the lower bound ξ·(d_min − d)/Δt (capped at
+        ``max_speed``); rows without a pair are inactive (g = 0, lower = −∞)."""
+        found = self.scene.pairs_within(
+            self.query_distance, between=self._between, ignore_rules=self.ignore_rules
+        )
+        pairs = [cp for cp in found if self._relevant(cp)][: self.max_rows]
+        self.pairs = pairs
+        n_u, k = len(self.controlled), len(pairs)
+        values = self._values.reshape(self.max_rows, n_u + 1)
+        values[:, :n_u] = 0.0
+        values[:, n_u] = -_BIG
+        if not k:
+            return self._values.copy()
+        J = None
+        if self._jacobians is not None:
+            x = np.array([state.get(s, 0.0) for s in self.state_symbols])
+            J = np.asarray(self._jacobians(x)["J"]).reshape(len(self._movers), 4, 4, n_u)[:, :3]
+        normal = np.array([cp.normal for cp in pairs])
+        g = np.zeros((k, n_u))
+        for side, sign in (("a", 1.0), ("b", -1.0)):
+            index = np.array(
+                [self._mover_index.get(getattr(cp, f"body_{side}"), -1) for cp in pairs]
+            )
+            moving = index >= 0
+            if J is None or not moving.any():
+                continue
+            local = np.array([getattr(cp, f"local_{side}") for cp in pairs])[moving]
+            homogeneous = np.concatenate([local, np.ones((len(local), 1))], axis=1)
+            J_point = np.einsum("krcu,kc->kru", J[index[moving]], homogeneous)  # 3 × n_u
+            g[moving] += sign * np.einsum("kr,kru->ku", normal[moving], J_point)
+        distance = np.array([cp.distance for cp in pairs])
+        lower = np.minimum(self.gain * (self.d_min - distance) / dt, self.max_speed)
+        stuck = np.abs(g).max(axis=1) < 1e-12  # no controlled velocity moves the pair
+        values[:k, :n_u] = g
+        values[:k, n_u] = np.where(stuck, -_BIG, lower)
+        return self._values.copy()
+
+
+def _prefixes(paths: Iterable[PathLike] | PathLike) -> list[Path]:
+    return [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]
+
+
+def _common(paths: Iterable[Path]) -> Path:
+    """The longest common prefix of some paths."""
+    items = list(paths)
+    out = items[0] if items else Path("")
+    for p in items[1:]:
+        n = 0
+        while n < min(len(out), len(p)) and out[n] == p[n]:
+            n += 1
+        out = Path(out[:n])
+    return out
