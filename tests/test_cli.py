@@ -19,7 +19,8 @@ def test_help_lists_the_commands(capsys):
 
 
 @pytest.mark.parametrize(
-    "command", ["serve", "upload", "list", "save", "load", "show", "publish-frames"]
+    "command",
+    ["serve", "upload", "list", "save", "load", "show", "publish-frames", "secure-config"],
 )
 def test_every_network_command_has_help(command, capsys):
     with pytest.raises(SystemExit) as info:

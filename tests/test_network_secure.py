@@ -168,3 +168,32 @@ def test_a_peer_without_a_certificate_cannot_connect(secured, certificates):
     del plain["transport"]["link"]["tls"]["connect_private_key"]
     with pytest.raises(Exception, match="connect"):
         open_session(config=plain)
+
+
+def test_kineverse_secure_config_writes_files_zenoh_opens(certificates, tmp_path, capsys):
+    from kineverse.cli import main
+
+    port = free_endpoint().rsplit(":", 1)[1]
+    common = ["--world", "files", "--endpoint", f"tls/localhost:{port}"]
+    common += ["--ca", str(certificates / "ca.pem")]
+    server_file, client_file = tmp_path / "server.json5", tmp_path / "client.json5"
+    server_args = ["--cert", str(certificates / "kineverse-server.pem")]
+    server_args += ["--key", str(certificates / "kineverse-server.key")]
+    server_args += ["--writer", "kineverse-writer", "--out", str(server_file)]
+    assert main(["secure-config", "server", *common, *server_args]) == 0
+    client_args = ["--cert", str(certificates / "kineverse-writer.pem")]
+    client_args += ["--key", str(certificates / "kineverse-writer.key")]
+    assert main(["secure-config", "client", *common, *client_args]) == 0
+    client_file.write_text(capsys.readouterr().out)
+    server_session = open_session(config_file=str(server_file))
+    server = ModelServer(server_session, "files")
+    client_session = open_session(config_file=str(client_file))
+    try:
+        writer = ModelClient(client_session, "files", timeout=10.0)
+        writer.submit([Append("a", Set("a", 1))])
+        assert server.model.get("a") == 1
+        writer.close()
+    finally:
+        server.close()
+        client_session.close()
+        server_session.close()

@@ -15,6 +15,7 @@ from ._avoidance import add_demo as add_avoidance_demo
 from ._network import add_commands as add_network_commands
 from ._pushing import add_demo as add_pushing_demo
 from ._ros2 import add_commands as add_ros2_commands
+from ._secure import add_commands as add_secure_commands
 from ._system import add_commands as add_system_commands
 from ._tools import add_commands as add_tool_commands
 from ._tracker import add_demo as add_tracker_demo
@@ -148,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_avoidance_demo(demos)
     add_commands(commands)
     add_network_commands(commands)
+    add_secure_commands(commands)
     add_tool_commands(commands)
     add_view_commands(commands)
     add_system_commands(commands, demos)
