@@ -104,9 +104,15 @@ def main():
                 event="info",
                 topic=cmd["topic"],
                 publishers=[
-                    {"node": i.node_name, "type": i.topic_type, "hash": str(i.topic_type_hash)}
+                    {
+                        "node": i.node_name,
+                        "namespace": i.node_namespace,
+                        "type": i.topic_type,
+                        "hash": str(i.topic_type_hash),
+                    }
                     for i in infos
                 ],
+                nodes=[list(n) for n in node.get_node_names_and_namespaces()],
             )
             continue
         elif op == "echo":

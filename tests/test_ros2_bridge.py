@@ -138,6 +138,7 @@ def test_rclpy_receives_joint_states_and_late_joins_robot_description(world, bri
     peer.send(op="info", topic="/joint_states")
     info = peer.wait_for(lambda e: e.get("event") == "info", 10)
     assert type_hash(JointState) in {p["hash"] for p in info["publishers"]}
+    assert ["kineverse_bridge", "/"] in info["nodes"]  # ros2 node list shows the bridge
 
 
 def test_ros_joint_states_move_the_kineverse_frames_like_fk(world, bridge, peer):

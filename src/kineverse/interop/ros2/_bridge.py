@@ -133,7 +133,7 @@ class Ros2Bridge:
         if rmw == "dds":
             from ._dds import DdsTransport
 
-            return DdsTransport(domain_id, config=config)
+            return DdsTransport(domain_id, config=config, node_name=node_name)
         if rmw == "zenoh":
             from ._rmw_zenoh import ZenohTransport
 

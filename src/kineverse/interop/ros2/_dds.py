@@ -3,7 +3,8 @@
 A ROS topic ``/name`` is the DDS topic ``rt/name``, its type the struct of
 :mod:`._msgs` (DDS type name ``<pkg>::msg::dds_::<Type>_``, plain CDR), its QoS a profile
 of :mod:`._qos`. The participant announces ``enclave=/;`` in its user data like a ROS 2
-context does.
+context does, and announces the node and its endpoints on ``ros_discovery_info``
+(:mod:`._discovery`), so ``ros2 node list`` shows it.
 """
 
 from __future__ import annotations
@@ -21,6 +22,13 @@ from cyclonedds.topic import Topic
 
 from ...errors import KineverseError
 from ._config import bridge_config
+from ._discovery import (
+    DISCOVERY_TOPIC,
+    NodeEntitiesInfo,
+    ParticipantEntitiesInfo,
+    discovery_qos,
+    gid_of,
+)
 from ._qos import Profile, qos
 
 __all__ = ["DdsTransport", "dds_topic_name"]
@@ -77,7 +85,14 @@ class DdsTransport:
 
     name = "dds"
 
-    def __init__(self, domain_id: int = 0, *, config: str | None = None) -> None:
+    def __init__(
+        self,
+        domain_id: int = 0,
+        *,
+        config: str | None = None,
+        node_name: str = "kineverse_bridge",
+        namespace: str = "/",
+    ) -> None:
         if not 0 <= int(domain_id) <= 232:
             raise KineverseError(f"ROS domain id must be 0…232, got {domain_id}")
         self.domain_id = int(domain_id)
@@ -88,6 +103,17 @@ class DdsTransport:
         self._topics: dict[str, Topic] = {}
         self._entities: list[Any] = []
         self._lock = threading.Lock()
+        self._node = NodeEntitiesInfo(namespace, node_name)
+        self._graph = DataWriter(
+            self.participant,
+            Topic(self.participant, DISCOVERY_TOPIC, ParticipantEntitiesInfo),
+            qos=discovery_qos(),
+        )
+        self._announce()
+
+    def _announce(self) -> None:
+        """(Re)publish this node's endpoints on ``ros_discovery_info``."""
+        self._graph.write(ParticipantEntitiesInfo(gid_of(self.participant), [self._node]))
 
     def _topic(self, topic: str, message: type) -> Topic:
         with self._lock:
@@ -99,6 +125,8 @@ class DdsTransport:
         """A DDS writer of ``message`` on ROS topic ``topic``; ``.write(msg)`` publishes."""
         w = DataWriter(self.participant, self._topic(topic, message), qos=qos(profile, message))
         self._entities.append(w)
+        self._node.writer_gid_seq = [*self._node.writer_gid_seq, gid_of(w)]
+        self._announce()
         return w
 
     def reader(
@@ -119,12 +147,14 @@ class DdsTransport:
             listener=Listener(on_data_available=on_data),
         )
         self._entities.append(r)
+        self._node.reader_gid_seq = [*self._node.reader_gid_seq, gid_of(r)]
+        self._announce()
         return r
 
     def close(self) -> None:
         """Delete the readers, writers, topics, the participant and the domain (Cyclone's
         Python entities live until deleted explicitly)."""
-        entities = [*self._entities, *self._topics.values(), self.participant]
+        entities = [self._graph, *self._entities, *self._topics.values(), self.participant]
         self._entities, self._topics = [], {}
         for entity in entities:
             entity.__del__()
