@@ -324,3 +324,52 @@ def test_the_benchmark_prints_exactly_the_issues_keys():
         == {"p50", "p99"}
     )
     assert result["tf_rate_hz"] > 0 and result["frames_per_message"] > 40
+
+
+def test_kineverse_ros2_command_publishes_the_description_and_stops_on_sigterm(world):
+    import signal
+    import subprocess
+
+    from kineverse.interop.ros2 import DdsTransport, String
+
+    _, endpoint = world
+    domain = random_domain()
+    transport = DdsTransport(domain, config=cyclone_config(), node_name="test_listener")
+    got = []
+    transport.reader("/robot_description", String, "latched", got.append)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "kineverse",
+            "ros2",
+            "--connect",
+            endpoint,
+            "--world",
+            WORLD,
+            "--root",
+            "testbot",
+            "--domain-id",
+            str(domain),
+            "--localhost",
+            "--prefix",
+            "tb_",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert wait_for(lambda: got or proc.poll() is not None, 30), "no /robot_description"
+        assert got, proc.stderr.read() if proc.poll() is not None else ""
+        links = {el.get("name") for el in ET.fromstring(got[-1].data).findall("link")}
+        assert "tb_gripper_link" in links
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=15) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        proc.stdout.close()
+        proc.stderr.close()
+        transport.close()

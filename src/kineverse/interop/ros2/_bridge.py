@@ -111,14 +111,19 @@ class Ros2Bridge:
         self._naming: Naming | None = None
         self._moving: tuple[list[tuple[str, str]], Any, tuple[km.Symbol, ...]] = ([], None, ())
         self._warned: set[str] = set()
-        self.transport = self._open_transport(rmw, domain_id, dds_config, ros_session, node_name)
-        t = self.transport
-        self._tf = t.writer("/tf", TFMessage, "tf")
-        self._tf_static = t.writer("/tf_static", TFMessage, "latched")
-        self._description = t.writer("/robot_description", String, "latched")
-        self._states_out = t.writer("/joint_states", JointState, "default")
-        self._states_in = t.reader("/joint_states", JointState, "states_in", self._on_ros_state)
-        self.mirror = OperationsClient(session, world, registry=registry, timeout=timeout)
+        self.transport = t = self._open_transport(
+            rmw, domain_id, dds_config, ros_session, node_name
+        )
+        try:
+            self._tf = t.writer("/tf", TFMessage, "tf")
+            self._tf_static = t.writer("/tf_static", TFMessage, "latched")
+            self._description = t.writer("/robot_description", String, "latched")
+            self._states_out = t.writer("/joint_states", JointState, "default")
+            self._states_in = t.reader("/joint_states", JointState, "states_in", self._on_ros_state)
+            self.mirror = OperationsClient(session, world, registry=registry, timeout=timeout)
+        except BaseException:  # e.g. no server: leave no DDS participant behind
+            t.close()
+            raise
         self.mirror.model.on_path(self.root, self._mark)
         self._stream = session.declare_publisher(self.keys.joint_states)
         self._stream_in = session.declare_subscriber(self.keys.joint_states, self._on_stream)
