@@ -166,3 +166,16 @@ def test_bad_construction_is_a_typed_error():
     tracker = ConfigurationTracker(model, frames, backend="casadi")
     with pytest.raises(TrackerError, match="not a DoF"):
         tracker.reset({"testbot/joints/nowhere": 1.0})
+
+
+def test_a_knob_observed_half_a_turn_away_is_not_left_at_the_other_limit():
+    # the rotation metric is flat near 180°, and the short way round is blocked by the
+    # limit at 0: without basin hopping the estimate stays at 0 (an error of π)
+    model, _ = _load(URDFS["kitchen"])
+    knob = "iai_oven_area/links/oven_area_oven_knob_oven"
+    tracker = ConfigurationTracker(model, [knob], backend="casadi")
+    (symbol,) = tracker.symbols
+    assert model.bounds(symbol) == pytest.approx((0.0, np.pi))
+    observed = _poses(model, [knob], {symbol: 3.2})  # beyond the limit, as noise makes it
+    est = tracker.update(observed)
+    assert est.values[symbol] == pytest.approx(np.pi, abs=1e-6)

@@ -14,8 +14,9 @@ import numpy as np
 from .. import math as km
 from ..errors import TrackerError
 from ..model import Path, PathLike
-from ._tracker_methods import RobustMethod, ThesisMethod
+from ._tracker_methods import ThesisMethod
 from ._tracker_problem import OBS, TrackerProblem
+from ._tracker_robust import RobustMethod
 
 __all__ = ["ConfigurationTracker", "TrackerEstimate"]
 

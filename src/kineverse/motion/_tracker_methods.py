@@ -1,4 +1,5 @@
-"""The two estimation methods behind :class:`ConfigurationTracker`.
+"""The base of both estimation methods behind :class:`ConfigurationTracker`, and the
+thesis method.
 
 Both compile one function of (q, observation parameters) that returns residual rows r,
 their augmented Jacobian J and the model's constraint rows, and take per iteration the
@@ -12,15 +13,11 @@ velocities' weight), limits scaled by λ: the thesis' QP with its slacks elimina
 (s = −r − J q̇, the same minimiser; ``thesis_controller`` builds the Giskard form for
 comparison), q ← q + λ·q̇, the original stopping rule.
 
-``default``: robust Gauss–Newton on the residual *vectors* T(q) − T̃ (3 position and 9
-rotation entries per frame, in units of the noise scales): Cauchy loss per frame part by
-iteratively reweighted least squares, μ small (Levenberg–Marquardt), q ← q + Δ; per-DoF
-standard deviations sqrt(diag((JᵀWJ)⁻¹)).
+``default``: see ``_tracker_robust``.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any, Literal
 
 import casadi as ca
@@ -32,12 +29,12 @@ from ..errors import QPError
 from ._qp import ControlledValue, QPController, SoftConstraint
 from ._tracker_problem import TrackerProblem, safe_norm
 
-__all__ = ["RobustMethod", "ThesisMethod", "thesis_controller"]
+__all__ = ["LinearisedMethod", "ThesisMethod", "thesis_controller"]
 
 _BIG = 1e9
 
 
-class _LinearisedMethod:
+class LinearisedMethod:
     """The compiled normal equations, constraints and the QP step shared by both methods.
 
     The compiled function returns the Gauss–Newton information H = JᵀWJ and gradient
@@ -115,7 +112,7 @@ class _LinearisedMethod:
         return np.asarray(step, dtype=float)
 
 
-class ThesisMethod(_LinearisedMethod):
+class ThesisMethod(LinearisedMethod):
     """The tracker of thesis §4.2.2 (see the module docstring)."""
 
     def __init__(
@@ -185,103 +182,3 @@ def thesis_controller(problem: TrackerProblem, *, backend: Literal["casadi", "c"
 
 def _pairs(rows: list[Any]) -> list[tuple[Any, Any]]:
     return list(zip(rows[::2], rows[1::2], strict=True))
-
-
-class RobustMethod(_LinearisedMethod):
-    """Robust damped Gauss–Newton (see the module docstring).
-
-    Args:
-        position_sigma: the observations' position noise scale [m].
-        rotation_sigma: their rotation noise scale [rad].
-        loss: ``"cauchy"`` (ρ(s) = c²·log(1 + s/c²) of the squared normalised norm s of a
-            frame's position or rotation residual) or ``"squared"`` (ρ(s) = s).
-        cauchy_scale: c, in units of the noise scale.
-        damping: Levenberg–Marquardt damping μ.
-    """
-
-    def __init__(
-        self,
-        problem: TrackerProblem,
-        *,
-        position_sigma: float,
-        rotation_sigma: float,
-        loss: str,
-        cauchy_scale: float,
-        damping: float,
-        backend: Literal["casadi", "c"],
-    ) -> None:
-        if loss not in ("cauchy", "squared"):
-            raise QPError(f"unknown tracker loss {loss!r}; choose cauchy or squared")
-        rows: list[Any] = []
-        for i in range(len(problem.keys)):
-            pos, rot = problem.residual_parts(i)
-            # ‖R − R̃‖_F ≈ √2·θ for a small rotation θ: in units of rotation_sigma
-            rows += [p / position_sigma for p in pos]
-            rows += [r / (math.sqrt(2.0) * rotation_sigma) for r in rot]
-        c2 = cauchy_scale**2
-        frames = len(problem.keys)
-
-        def squares(r: ca.SX) -> ca.SX:  # per frame: ‖position‖², ‖rotation‖²
-            per = ca.reshape(r * r, 12, frames)
-            return ca.vertcat(ca.sum1(per[:3, :]), ca.sum1(per[3:, :]))  # 2 × frames
-
-        def weights(r: ca.SX) -> ca.SX:  # IRLS: ρ'(s) per row
-            w = 1.0 / (1.0 + squares(r) / c2)
-            return ca.vec(ca.vertcat(ca.repmat(w[0, :], 3, 1), ca.repmat(w[1, :], 9, 1)))
-
-        def cost(r: ca.SX) -> ca.SX:  # Σρ(s)
-            if loss == "squared":
-                return ca.sumsqr(r)
-            return c2 * ca.sum2(ca.sum1(ca.log1p(squares(r) / c2)))
-
-        super().__init__(
-            problem,
-            rows,
-            backend,
-            weights=weights if loss == "cauchy" else None,
-            keep={"cost": cost},
-        )
-        self.damping = damping
-
-    def iterate(
-        self, q: np.ndarray, params: np.ndarray, max_iterations: int, tolerance: float
-    ) -> tuple[np.ndarray, int, str]:
-        """At most ``max_iterations`` Levenberg–Marquardt steps (QP solves) from ``q``: a
-        step that raises the robust cost is taken back and the damping raised; stops when
-        an accepted step is at most ``tolerance`` in every DoF."""
-        q = q.copy()
-        self._x[self._n :] = params
-        out = self._evaluate(q)
-        scale = self.damping
-        reason, iterations = "iteration limit", max_iterations
-        for i in range(1, max_iterations + 1):
-            H = out["H"]
-            mu = scale * max(float(np.diag(H).max(initial=0.0)), 1e-12)
-            step = self._step(H, out["g"], mu, self._bounds(q, out))
-            trial = self._evaluate(q + step)
-            if trial["cost"] <= out["cost"] * (1 + 1e-12) + 1e-300:
-                q += step
-                out = trial
-                scale = max(scale / 10.0, 1e-12)
-                if np.abs(step).max(initial=0.0) <= tolerance:
-                    reason, iterations = "converged", i
-                    break
-            else:
-                scale = min(scale * 10.0, 1e8)
-        self.uncertainty = _standard_deviations(out["H"], self._n)
-        return q, iterations, reason
-
-
-def _standard_deviations(information: np.ndarray | None, n: int) -> np.ndarray:
-    """sqrt(diag(I⁻¹)) over the DoF that the observations inform; ∞ for the others."""
-    sd = np.full(n, np.inf)
-    if information is None:
-        return sd
-    seen = np.diag(information) > 1e-12
-    if seen.any():
-        sub = information[np.ix_(seen, seen)]
-        try:
-            sd[seen] = np.sqrt(np.maximum(np.diag(np.linalg.inv(sub)), 0.0))
-        except np.linalg.LinAlgError:
-            sd[seen] = np.sqrt(np.maximum(np.diag(np.linalg.pinv(sub)), 0.0))
-    return sd
