@@ -12,6 +12,7 @@ nav:
   - Kinematics: kinematics.md
   - Geometry: geometry.md
   - Motion: motion.md
+  - Configuration tracker: tracker.md
   - Network protocol: protocol.md
   - Simulator: sim.md
   - ROS 2: ros2.md

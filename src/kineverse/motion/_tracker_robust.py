@@ -3,8 +3,8 @@
 Residual *vectors* T(q) − T̃ (3 position and 9 rotation entries per frame, in units of
 the noise scales), a Cauchy loss per frame part by iteratively reweighted least squares,
 the model's constraints as linearised hard rows, a step that raises the robust cost taken
-back with more damping, basin hopping for frames turned by more than 90°; per-DoF
-standard deviations sqrt(diag((JᵀWJ)⁻¹)) scaled by the residuals.
+back with more damping, basin hopping for DoF at a limit whose frames are turned by more
+than 90°; per-DoF standard deviations sqrt(diag((JᵀWJ)⁻¹)) scaled by the residuals.
 """
 
 from __future__ import annotations
@@ -122,14 +122,15 @@ class RobustMethod(LinearisedMethod):
     def _escape(
         self, q: np.ndarray, out: dict[str, np.ndarray], tried: set[int]
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Basin hopping for rotations: for each DoF of a frame turned by more than 90°
-        from its observation (where the metric's gradient vanishes toward 180° and a
-        limit can block the way round), try 8 values across its range within half a turn
+        """Basin hopping for rotations: for each DoF at a limit that moves a frame turned
+        by more than 90° from its observation (the metric's gradient vanishes toward 180°
+        and the limit blocks the way round), try 8 values within half a turn in bounds
         and keep the one of least cost. Once per DoF and update."""
         gross = np.nonzero(np.ravel(out["rotation"]) > self._gross)[0]
         for f in gross:
             for j in self._frame_dofs[f]:
-                if j in tried:
+                at_limit = min(abs(q[j] - self.lower[j]), abs(q[j] - self.upper[j])) < 1e-6
+                if j in tried or not at_limit:
                     continue
                 tried.add(j)
                 # within half a turn either way (never a full turn: the same pose), in bounds
