@@ -163,6 +163,12 @@ def test_bad_construction_is_a_typed_error():
         ConfigurationTracker(model, ["testbot/joints"])
     with pytest.raises(TrackerError, match="method"):
         ConfigurationTracker(model, frames, method="magic")  # type: ignore[arg-type]
+    with pytest.raises(TrackerError, match="loss"):
+        ConfigurationTracker(model, frames, loss="l7")
+    with pytest.raises(TrackerError, match="> 0"):
+        ConfigurationTracker(model, frames, position_sigma=0.0)
+    with pytest.raises(TrackerError, match="at least 1"):
+        ConfigurationTracker(model, frames, max_iterations=0)
     tracker = ConfigurationTracker(model, frames, backend="casadi")
     with pytest.raises(TrackerError, match="not a DoF"):
         tracker.reset({"testbot/joints/nowhere": 1.0})

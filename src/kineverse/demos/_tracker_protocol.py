@@ -143,8 +143,9 @@ def run_configuration(
     symbols = next(iter(trackers.values())).symbols
     bounds = np.array([_bounds(model, s) for s in symbols])
     prismatic = np.array([_is_prismatic(model, s) for s in symbols])
-    # an unlimited revolute (continuous) joint is the same at q and q + 2π
-    periodic = ~prismatic & ~np.isfinite([model.bounds(s)[1] - model.bounds(s)[0] for s in symbols])
+    # a revolute joint whose range spans a full turn is the same at q and q ± 2π
+    span = np.array([np.subtract(*model.bounds(s)[::-1]) for s in symbols])
+    periodic = ~prismatic & ~(span < 2 * np.pi - 1e-9)
     fk_index = [fk.symbols.index(s) for s in symbols]
     link_index = [fk.links.index(f[-1]) for f in frames]
     out: dict[str, list[Level]] = {m: [] for m in trackers}

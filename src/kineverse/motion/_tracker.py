@@ -64,11 +64,14 @@ class ConfigurationTracker:
         integration_factor: λ of the thesis method (q ← q + λ·q̇).
         position_sigma, rotation_sigma: noise scales of the default method [m], [rad].
         loss: the default method's ``"cauchy"`` (robust) or ``"squared"`` loss.
+        cauchy_scale: the Cauchy loss' scale c in units of the noise scales.
+        damping: the default method's initial Levenberg–Marquardt damping (relative to
+            the largest diagonal entry of JᵀWJ).
         backend: how the function is compiled (``"c"``, cached on disk, or ``"casadi"``).
 
     Raises:
         TrackerError: for an unknown frame, a path that holds no pose, a frame listed
-            twice, or no frame that moves.
+            twice, no frame that moves, or an unknown method or loss.
     """
 
     def __init__(
@@ -91,6 +94,10 @@ class ConfigurationTracker:
             raise TrackerError(f"unknown tracker method {method!r}; choose default or thesis")
         if max_iterations < 1:
             raise TrackerError(f"max_iterations must be at least 1, got {max_iterations}")
+        if loss not in ("cauchy", "squared"):
+            raise TrackerError(f"unknown tracker loss {loss!r}; choose cauchy or squared")
+        if not min(position_sigma, rotation_sigma, cauchy_scale) > 0:
+            raise TrackerError("position_sigma, rotation_sigma and cauchy_scale must be > 0")
         self.problem = TrackerProblem.build(model, frames, f"__tracker_{next(_ids)}")
         self.method = method
         self.max_iterations = max_iterations

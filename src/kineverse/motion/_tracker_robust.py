@@ -16,7 +16,6 @@ import casadi as ca
 import numpy as np
 
 from .. import math as km
-from ..errors import QPError
 from ._tracker_methods import LinearisedMethod
 from ._tracker_problem import TrackerProblem
 
@@ -46,8 +45,6 @@ class RobustMethod(LinearisedMethod):
         damping: float,
         backend: Literal["casadi", "c"],
     ) -> None:
-        if loss not in ("cauchy", "squared"):
-            raise QPError(f"unknown tracker loss {loss!r}; choose cauchy or squared")
         rows: list[Any] = []
         for i in range(len(problem.keys)):
             pos, rot = problem.residual_parts(i)
