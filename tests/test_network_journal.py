@@ -126,6 +126,18 @@ def test_a_failed_journal_write_changes_nothing_and_the_retry_succeeds(net, monk
     again.close()
 
 
+def test_a_failing_callback_of_the_servers_model_does_not_fail_a_committed_batch(net):  # noqa: F811
+    server, _, cs, _, _ = net
+
+    def broken(_paths):
+        raise RuntimeError("a bug in a callback")
+
+    server.model.on_path("a", broken)
+    client = ModelClient(cs, "test")
+    assert client.submit([Append("a", Set("a", 1))]) == 1  # acknowledged: it is committed
+    assert server.model.get("a") == 1 and client.get("a") == 1
+
+
 def test_a_rollback_restores_data_sequence_constraints_version_and_events():
     import kineverse.math as km
     from kineverse.model import Model, Path, Replace, SetConstraint

@@ -69,8 +69,9 @@ def test_apply_results_beyond_the_size_limits_are_refused_before_computing(args,
 def test_a_costly_request_gets_a_limit_error_naming_the_limit(net):  # noqa: F811
     server, _, cs, _, _ = net
     client = ModelClient(cs, "test")
-    with pytest.raises(ServerError, match="int_bits"):
+    with pytest.raises(ServerError, match="int_bits") as info:
         client.submit([Append("c", Apply("c", "pow", (7, 10**7)))])
+    assert info.value.kind == "HistoryError"  # the operation failed: a LimitError inside
     assert client.submit([Append("d", Apply("d", "pow", (7, 20)))]) == 1
     assert server.model.get("d") == 7**20
 
@@ -84,8 +85,9 @@ def test_batch_limits_name_the_limit(net):  # noqa: F811
         assert answer["error"]["type"] == "LimitError"
         assert answer["error"]["limit"] == "batch_changes"
         client = ModelClient(cs, "small")
-        with pytest.raises(ServerError, match="batch_seconds"):  # every batch takes > 0 s
+        with pytest.raises(ServerError, match="batch_seconds") as info:  # any batch takes > 0 s
             client.submit([Append("a", Set("a", 1))])
+        assert info.value.kind == "LimitError" and info.value.limit == "batch_seconds"
         assert limited.model.tags == [] and limited.model.version == 0
     finally:
         limited.close()

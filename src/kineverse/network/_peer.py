@@ -30,11 +30,13 @@ MAX_ANSWER_CHARS = 1 << 30
 
 class ServerError(KineverseError):
     """The server rejected a request; ``kind`` is the server's error type, ``tag`` the
-    offending operation's tag (if any)."""
+    offending operation's tag (if any), ``limit`` the limit exceeded (a LimitError)."""
 
-    def __init__(self, kind: str, message: str, tag: str | None = None) -> None:
+    def __init__(
+        self, kind: str, message: str, tag: str | None = None, limit: str | None = None
+    ) -> None:
         super().__init__(f"server: {kind}: {message}")
-        self.kind, self.tag = kind, tag
+        self.kind, self.tag, self.limit = kind, tag, limit
 
 
 class ConflictError(ServerError):
@@ -46,7 +48,7 @@ def _raise(error: Any) -> None:
     err = error if isinstance(error, dict) else {}
     kind = str(err.get("type"))
     cls = ConflictError if kind == "ConflictError" else ServerError
-    raise cls(kind, str(err.get("message")), err.get("tag"))
+    raise cls(kind, str(err.get("message")), err.get("tag"), err.get("limit"))
 
 
 def _answer(replies: list[Any]) -> dict[str, Any] | None:

@@ -182,7 +182,10 @@ class ModelServer:
             self.model.rollback(checkpoint)
             raise
         # committed: from here on the batch is acknowledged
-        self.model.dispatch_events()
+        try:
+            self.model.dispatch_events()
+        except Exception:  # a callback of the server's model: its fault, not the batch's
+            log.exception("a model callback failed at version %d", version)
         self._versions.update(changed, version)
         self._view = self._commit_view()
         self._publish(messages, ops)
