@@ -13,6 +13,7 @@ from __future__ import annotations
 import sysconfig
 import time
 import warnings
+from collections.abc import Mapping
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -43,7 +44,10 @@ GOAL_IN_DRAWER = (0.15, 0.0, -0.03)
 
 
 def world(
-    opening: float = 0.4, base_x: float = 0.3, rule_samples: int = 1000
+    opening: float = 0.4,
+    base_x: float = 0.3,
+    rule_samples: int = 1000,
+    mesh_modes: Mapping[Any, Any] | None = None,
 ) -> tuple[Model, Any, dict]:
     """The kitchen and a PR2 standing in front of the drawer (with its collision rules,
     generated from ``rule_samples`` configurations), its collision scene and the start
@@ -66,7 +70,7 @@ def world(
     )
     rules = collision_rules(model, "pr2", samples=rule_samples)
     model.append("collision rules pr2", SetCollisionRules("pr2", rules))
-    scene = CollisionScene(model, on_error="warn")
+    scene = CollisionScene(model, mesh_modes=mesh_modes, on_error="warn")
     state: dict[km.Symbol, float] = {s: 0.0 for s in scene.symbols}
     state.update({km.Position(f"pr2/joints/{j}"): v for j, v in START.items()})
     state[DRAWER_JOINT] = opening
@@ -84,9 +88,9 @@ def reach(
     iterations: int = 300,
     max_rows: int = 16,
 ) -> dict[str, Any]:
-    """Run the reach; returns per cycle the smallest exact arm–kitchen distance, the
-    remaining distance to the goal, and the time of a cycle (matrices, avoidance rows,
-    solve) in µs."""
+    """Run the reach; returns per cycle the smallest arm–kitchen distance (exact queries
+    of the scene's geometry), the remaining distance to the goal, and the time of a cycle
+    (poses, avoidance rows, matrices, solve) in µs."""
     from ..motion import CollisionAvoidance, QPController, SoftConstraint, collect_problem
 
     state = dict(state)
@@ -122,12 +126,12 @@ def reach(
     arm_bodies = [f"pr2/links/{n}" for n in _arm_links(model)]
     distances, remaining, cycle_us = [], [], []
     for _ in range(iterations):
+        start = time.perf_counter()  # a cycle: poses, rows, solve
         scene.update(state)
-        distances.append(_arm_clearance(scene, arm_bodies))
-        start = time.perf_counter()
         params = rows.parameter_values(state, dt) if rows else None
         u = qp.solve(state, parameters=params, dt=dt)
         cycle_us.append((time.perf_counter() - start) * 1e6)
+        distances.append(_arm_clearance(scene, arm_bodies))
         for s, v in u.items():
             state[s.integral()] = state.get(s.integral(), 0.0) + v * dt
         remaining.append(float(qp.violation(state, parameters=params)))

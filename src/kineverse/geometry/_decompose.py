@@ -127,7 +127,10 @@ def _run_coacd(vertices: np.ndarray, faces: np.ndarray, name: str) -> list[np.nd
     problems = []
     found: list[np.ndarray] = []
     for settings in (COACD_SETTINGS, {**COACD_SETTINGS, "preprocess_mode": "on"}):
-        context = multiprocessing.get_context("spawn")
+        # fork: a child that does not import the caller's main script again (spawn would,
+        # and a script without a main guard would run twice)
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
         with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
             try:
                 found = pool.submit(_coacd_parts, *args, settings).result()
