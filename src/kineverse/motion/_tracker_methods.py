@@ -52,6 +52,7 @@ class LinearisedMethod:
         *,
         weights: Any = None,
         keep: dict[str, Any] | None = None,
+        extra: tuple[km.Symbol, ...] = (),
     ) -> None:
         self.dofs = problem.dofs
         vel = [q.derivative() for q in problem.dofs]
@@ -72,7 +73,8 @@ class LinearisedMethod:
             outputs["c"], outputs["C"] = g, km.jacobian(g, vel)
             outputs["cl"] = km.vstack([km.as_expr(c.lower) for c in rest.values()])
             outputs["cu"] = km.vstack([km.as_expr(c.upper) for c in rest.values()])
-        self.function = km.compile(outputs, (*problem.dofs, *problem.parameters), backend=backend)
+        args = (*problem.dofs, *problem.parameters, *extra)
+        self.function = km.compile(outputs, args, backend=backend)
         self._n = len(problem.dofs)
         self._frames = len(problem.keys)
         self._x = np.zeros(len(self.function.args))

@@ -21,6 +21,9 @@ from ._tracker_problem import TrackerProblem
 
 __all__ = ["RobustMethod"]
 
+_GNC_START = 1e5  # the squared Cauchy scale of the 1st iteration is 1e4x wider (about squared) ...
+_GNC_FACTOR = 0.1  # ... and narrows 10x per iteration (from the 5th it is cauchy_scale²)
+
 
 class RobustMethod(LinearisedMethod):
     """Robust damped Gauss–Newton (see the module docstring).
@@ -51,7 +54,11 @@ class RobustMethod(LinearisedMethod):
             # ‖R − R̃‖_F ≈ √2·θ for a small rotation θ: in units of rotation_sigma
             rows += [p / position_sigma for p in pos]
             rows += [r / (math.sqrt(2.0) * rotation_sigma) for r in rot]
-        c2 = cauchy_scale**2
+        # the Cauchy scale is an argument: it starts wide (graduated non-convexity: nearly
+        # least squares far from the solution) and narrows to cauchy_scale
+        c2_symbol = km.Position(f"{problem.active[0].dof}_cauchy_c2")
+        c2 = c2_symbol.sx
+        self._c2 = cauchy_scale**2
         frames = len(problem.keys)
 
         def squares(r: ca.SX) -> ca.SX:  # per frame: ‖position‖², ‖rotation‖²
@@ -76,6 +83,7 @@ class RobustMethod(LinearisedMethod):
             backend,
             weights=weights if loss == "cauchy" else None,
             keep={"cost": cost, "wrss": wrss, "rotation": lambda r: squares(r)[1, :]},
+            extra=(c2_symbol,),
         )
         self.damping = damping
         # a frame turned by more than 90° from its observation (‖R − R̃‖²_F > 4) is in the
@@ -93,12 +101,16 @@ class RobustMethod(LinearisedMethod):
         step that raises the robust cost is taken back and the damping raised; stops when
         an accepted step is at most ``tolerance`` in every DoF."""
         q = q.copy()
-        self._x[self._n :] = params
+        self._x[self._n : -1] = params
+        c2 = self._x[-1] = self._c2 * _GNC_START
         out = self._evaluate(q)
         scale = self.damping
         reason, iterations = "iteration limit", max_iterations
         tried: set[int] = set()
         for i in range(1, max_iterations + 1):
+            if c2 > self._c2:  # narrow the loss; the cost is re-evaluated with it
+                c2 = self._x[-1] = max(c2 * _GNC_FACTOR, self._c2)
+                out = self._evaluate(q)
             q, out = self._escape(q, out, tried)
             H = out["H"]
             mu = scale * max(float(np.diag(H).max(initial=0.0)), 1e-12)
@@ -119,15 +131,16 @@ class RobustMethod(LinearisedMethod):
     def _escape(
         self, q: np.ndarray, out: dict[str, np.ndarray], tried: set[int]
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Basin hopping for rotations: for each DoF at a limit that moves a frame turned
-        by more than 90° from its observation (the metric's gradient vanishes toward 180°
-        and the limit blocks the way round), try 8 values within half a turn in bounds
-        and keep the one of least cost. Once per DoF and update."""
+        """Basin hopping for rotations: for each DoF at a limit (which blocks the way
+        round) or without limits that moves a frame turned by more than 90° from its
+        observation (the metric's gradient vanishes toward 180°), try 8 values within
+        half a turn in bounds and keep the one of least cost. Once per DoF and update."""
         gross = np.nonzero(np.ravel(out["rotation"]) > self._gross)[0]
         for f in gross:
             for j in self._frame_dofs[f]:
                 at_limit = min(abs(q[j] - self.lower[j]), abs(q[j] - self.upper[j])) < 1e-6
-                if j in tried or not at_limit:
+                unlimited = not (np.isfinite(self.lower[j]) or np.isfinite(self.upper[j]))
+                if j in tried or not (at_limit or unlimited):
                     continue
                 tried.add(j)
                 # within half a turn either way (never a full turn: the same pose), in bounds
