@@ -4,11 +4,12 @@ history reuse of −0.0, and path events for values re-applied unchanged."""
 import json
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import kineverse.math as km
-from kineverse.model import Apply, Create, Model, Path, Set
+from kineverse.model import Append, Apply, Create, Model, Path, Remove, Set
 
 x, y, w = km.Position("x"), km.Position("y"), km.Velocity("w")
 
@@ -140,3 +141,71 @@ def test_a_value_really_changed_below_a_path_still_fires_for_it():
     m.replace("x", Set(Path("x"), 2))
     m.dispatch_events()
     assert len(calls) == 1 and Path("g/h") in calls[0]
+
+
+# -- kept states and in-place writes (history checkpoints) ---------------------------------------
+NESTED = st.sampled_from(["g", "g/x", "g/y", "e", "e/x", "a"])
+NESTED_OPS = st.one_of(
+    st.builds(lambda p, v: Set(p, v), NESTED, st.integers(-2, 2)),
+    st.builds(lambda p: Set(p, {}), NESTED),
+    st.builds(lambda p: Create(p, {"x": 0}), NESTED),
+    st.builds(lambda p, q: Apply(p, "identity", (Path(q),)), NESTED, NESTED),  # captures q
+    st.builds(lambda p: Remove(p), NESTED),
+)
+
+
+@pytest.mark.parametrize("checkpoint", [2, 3, 256])
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_a_model_equals_its_replay_and_handed_out_data_never_changes(checkpoint, data):
+    import copy
+
+    from kineverse.errors import HistoryError
+    from kineverse.model import Delete, InsertBefore, Replace, _history
+
+    old, _history.CHECKPOINT = _history.CHECKPOINT, checkpoint
+    try:
+        m = Model()
+        handed = []  # (data object, deep copy at the time)
+        for i in range(data.draw(st.integers(1, 25))):
+            tags = m.tags
+            kind = data.draw(st.sampled_from(["append", "append", "before", "replace", "del"]))
+            op = data.draw(NESTED_OPS)
+            if kind == "append" or not tags:
+                change = Append(f"t{i}", op)
+            elif kind == "before":
+                change = InsertBefore(data.draw(st.sampled_from(tags)), f"t{i}", op)
+            elif kind == "replace":
+                change = Replace(data.draw(st.sampled_from(tags)), op)
+            else:
+                change = Delete(data.draw(st.sampled_from(tags)))
+            try:
+                m.change([change])
+            except HistoryError:
+                continue
+            assert m.data == m.replay().data
+            _history.CHECKPOINT = 1  # every state kept: no write is ever made in place
+            reference = m.replay().data
+            _history.CHECKPOINT = checkpoint
+            assert m.data == reference
+            handed.append((m.data, copy.deepcopy(m.data)))
+        for obj, snapshot in handed:
+            assert obj == snapshot
+    finally:
+        _history.CHECKPOINT = old
+
+
+def test_a_value_an_operation_read_is_not_changed_by_later_writes_of_the_same_batch():
+    m = Model()
+    m.change(
+        [
+            Append(t, op)
+            for t, op in [
+                ("g", Create(Path("g"), {"x": 0})),
+                ("gx", Set(Path("g/x"), 1)),  # copies g: the batch may now write it in place
+                ("e", Apply(Path("e"), "identity", (Path("g"),))),  # e is that very dict
+                ("gy", Set(Path("g/y"), 2)),
+            ]
+        ]
+    )
+    assert m.get("e") == {"x": 1} and m.get("g") == {"x": 1, "y": 2}

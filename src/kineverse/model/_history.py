@@ -29,7 +29,7 @@ from ..errors import HistoryError, KineverseError, OperationError, PathError
 from ._events import OperationEvent
 from ._operation import Operation
 from ._path import Path
-from ._tree import MISSING, lookup, set_value
+from ._tree import MISSING, lookup, set_owned
 
 __all__ = [
     "Append",
@@ -107,6 +107,11 @@ class _Entry:
 
 
 _SIMPLE = (int, str, bool, type(None))
+#: Every CHECKPOINT-th state is kept (and the last); the others are rebuilt from the one
+#: before by re-applying recorded writes when a change starts there. Between checkpoints
+#: writes mutate the containers they copied themselves, so a batch of n sibling writes
+#: (a URDF's links) costs O(n) and memory holds n/CHECKPOINT copies of big dicts, not n.
+CHECKPOINT = 256
 _EMPTY: dict[str, Any] = {}  # the empty model; never mutated (writes copy)
 
 
@@ -220,7 +225,7 @@ class History:
 
     def __init__(self) -> None:
         self._entries: list[_Entry] = []
-        self._states: list[dict[str, Any]] = []
+        self._states: list[dict[str, Any] | None] = []  # kept states, None in between
         self._sequence: list[tuple[str, Operation]] = []
         self._tags: set[str] = set()
         self.stats = ChangeStats(0, 0, (), 0)
@@ -228,7 +233,9 @@ class History:
     @property
     def state(self) -> dict[str, Any]:
         """The current data tree (the state after the last operation)."""
-        return self._states[-1] if self._states else _EMPTY
+        last = self._states[-1] if self._states else _EMPTY
+        assert last is not None  # the last state is always kept
+        return last
 
     @property
     def sequence(self) -> list[tuple[str, Operation]]:
@@ -251,18 +258,29 @@ class History:
         old_entries, old_states = self._entries, self._states
         records = {e.tag: e for e in old_entries[k:]}
         entries, states = old_entries[:k], old_states[:k]
-        state = states[-1] if states else _EMPTY
+        owned: dict[tuple, Any] = {}  # containers this change copied (see set_owned)
+        state = self._state_at(k - 1, owned)
+        last = len(seq) - 1
+        if 0 < k <= last and k % CHECKPOINT:
+            states[k - 1] = None  # kept only as the last state: now between checkpoints
         rerun: list[str] = []
         ran: set[Path] = set()  # what re-run operations wrote
-        for tag, op in seq[k:]:
+        for position, (tag, op) in enumerate(seq[k:], start=k):
             entry = self._reuse(records.get(tag), op, state)
             if entry is None:
                 entry = self._run(tag, op, state)
                 rerun.append(tag)
                 ran.update(entry.outputs)
-            state = self._apply(entry, state)
+                if any(p in owned for p in entry.reads):
+                    owned.clear()  # it holds a container we would mutate: freeze them all
+            state = self._apply(entry, state, owned)
             entries.append(entry)
-            states.append(state)
+            keep = (position + 1) % CHECKPOINT == 0 or position == last
+            states.append(state if keep else None)
+            if keep:
+                owned.clear()
+        if states and states[-1] is None:  # the sequence was cut: its new end is kept
+            states[-1] = state
         old_final = old_states[-1] if old_states else _EMPTY
         self._entries, self._states = entries, states
         self._sequence, self._tags = seq, tags
@@ -284,6 +302,20 @@ class History:
             return True
         touched = path in above or any(path[:i] in ran for i in range(len(path)))
         return not touched and _same_tree(old, new)
+
+    def _state_at(self, position: int, owned: dict[tuple, Any]) -> Any:
+        """The state after ``position`` (−1: empty): kept, or rebuilt from the kept one
+        before it by re-applying the recorded writes (no operation runs)."""
+        if position < 0:
+            return _EMPTY
+        start = position
+        while start >= 0 and self._states[start] is None:
+            start -= 1
+        state = self._states[start] if start >= 0 else _EMPTY
+        for entry in self._entries[start + 1 : position + 1]:
+            for path, value in entry.outputs.items():
+                state = set_owned(state, path, value, owned)
+        return state
 
     @staticmethod
     def _reuse(record: _Entry | None, op: Operation, state: Any) -> _Entry | None:
@@ -330,7 +362,7 @@ class History:
         return _Entry(tag, op, reads, tuple(values), outputs)
 
     @staticmethod
-    def _apply(entry: _Entry, state: Any) -> Any:
+    def _apply(entry: _Entry, state: Any, owned: dict[tuple, Any]) -> Any:
         def at(path: Path) -> Any:
             return lookup(state, path)
 
@@ -340,7 +372,7 @@ class History:
             raise HistoryError(f"operation {entry.tag!r}: {exc}", tag=entry.tag, cause=exc) from exc
         for path, value in entry.outputs.items():
             try:
-                state = set_value(state, path, value)
+                state = set_owned(state, path, value, owned)
             except PathError as exc:
                 raise HistoryError(
                     f"operation {entry.tag!r} ({type(entry.op).__name__}): {exc}",

@@ -60,9 +60,19 @@ def _member(container: Any, part: str) -> Any:
         index = _index(part, len(container))
         return MISSING if index is None else container[index]
     if dataclasses.is_dataclass(container) and not isinstance(container, type):
-        if part in {f.name for f in dataclasses.fields(container)}:
+        if part in _field_names(type(container)):
             return getattr(container, part)
     return MISSING
+
+
+_FIELDS: dict[type, frozenset[str]] = {}
+
+
+def _field_names(cls: type) -> frozenset[str]:
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = _FIELDS[cls] = frozenset(f.name for f in dataclasses.fields(cls))
+    return names
 
 
 def lookup(root: Any, path: Path, default: Any = MISSING) -> Any:
@@ -160,6 +170,53 @@ def set_value(root: Any, path: Path, value: Any) -> Any:
     for i in range(len(path) - 1, -1, -1):
         new = _with_member(chain[i], path[i], new, path, i)
     return new
+
+
+def set_owned(root: Any, path: Path, value: Any, owned: dict[tuple, Any]) -> Any:
+    """:func:`set_value` that mutates, in place, the dicts and lists it created itself.
+
+    ``owned`` maps container paths to the containers this writer copied (it adds every
+    copy it makes). A container is mutated only while ``owned`` still holds it at its
+    path, so nothing anyone else holds is ever changed: clear ``owned`` before a state is
+    kept or exposed. Writing n siblings into one dict then costs O(n), not O(n²).
+    """
+    if not path:
+        raise PathError("cannot replace the root of the data tree", path=path)
+    chain = [root]
+    for i, part in enumerate(path[:-1]):
+        nxt = _member(chain[-1], part)
+        if nxt is MISSING:
+            raise PathError(
+                f"cannot write {path}: its parent {Path(path[: i + 1])} does not exist",
+                path=path,
+            )
+        chain.append(nxt)
+    new = value
+    for i in range(len(path) - 1, -1, -1):
+        container, key = chain[i], path[:i]
+        if owned.get(key) is container and type(container) in (dict, list):
+            _mutate(container, path[i], new, path, i)
+            return root
+        new = _with_member(container, path[i], new, path, i)
+        owned[key] = new
+    return new
+
+
+def _mutate(container: Any, part: str, value: Any, path: Path, level: int) -> None:
+    if type(container) is dict:
+        if value is not MISSING:
+            container[part] = value
+            return
+        if part in container:
+            del container[part]
+            return
+    else:
+        index = _index(part, len(container))
+        if index is not None and value is not MISSING:
+            container[index] = value
+            return
+    _with_member(container, part, value, path, level)  # raises the PathError set_value would
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def remove(root: Any, path: Path) -> Any:
