@@ -228,3 +228,22 @@ def test_the_lockbox_run_replays_its_lid_and_bolts(tmp_path):
     bolt_f_start = recording.world_poses(recording.times[0])["lockbox/bodies/bolt_f"][:3, 3]
     assert np.isclose(bolt_f[0] - bolt_f_start[0], 0.15 * f, atol=1e-9)
     assert recording.joint_states[-1]["lockbox/a"] == a
+
+
+def test_the_tracker_records_ground_truth_beside_its_estimate(tmp_path):
+    from kineverse.demos import tracker
+
+    summary = tracker.main(
+        samples=3, noise_steps=2, urdf=URDFS["testbot"], out=tmp_path, progress=False,
+        record=True, backend="casadi",
+    )  # fmt: skip
+    recording = read_recording(summary["recording"])
+    assert len(recording.times) == 6  # 2 noise levels × 3 samples
+    state = recording.joint_states[0]
+    truth = {k[len("truth/") :]: v for k, v in state.items() if k.startswith("truth/")}
+    estimate = {k[len("estimate/") :]: v for k, v in state.items() if k.startswith("estimate/")}
+    assert truth.keys() == estimate.keys() and len(truth) >= 5
+    assert max(abs(truth[k] - estimate[k]) for k in truth) < 1e-3  # no noise at level 0
+    poses = recording.world_poses(recording.times[0])
+    offset = poses["estimate/base_link"][:3, 3] - poses["truth/base_link"][:3, 3]
+    assert offset[1] > 1.0 and abs(offset[0]) < 1e-12  # side by side along y

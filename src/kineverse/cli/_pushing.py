@@ -64,6 +64,7 @@ def add_demo(demos: Any) -> None:
         help="kineverse (default) or the thesis' formulation (docs/pushing.md)",
     )
     p.add_argument("--no-pictures", action="store_true", help="skip the four-frame pictures")
+    p.add_argument("--record", action="store_true", help="also write OUT/ROBOT_PART.mcap per push")
     p.set_defaults(run=run)
 
 
@@ -79,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         pictures=not args.no_pictures,
         variant=args.variant,
         progress=not args.json,
+        record=args.record,
     )
     if args.json:
         print(json.dumps(summary["results"]))

@@ -34,6 +34,7 @@ def _run(args: argparse.Namespace) -> int:
         urdf=args.urdf,
         packages=_packages(args.package),
         progress=not args.json,
+        record=args.record,
     )
     if args.json:
         keys = ("method", "model", "samples", "dof", "poses", "per_level", "cumulative")
@@ -72,6 +73,9 @@ def add_demo(demos: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--samples", type=int, default=200, help="samples per noise level (200)")
+    p.add_argument(
+        "--record", action="store_true", help="also OUT/tracker.mcap: truth beside estimate"
+    )
     p.add_argument(
         "--max-iterations", type=int, default=10, help="iterations per update (default 10)"
     )

@@ -129,6 +129,7 @@ def run_configuration(
     starts: dict[str, dict[km.Symbol, float]],
     quarter: bool,
     progress: Callable[[int], Any],
+    on_sample: Callable[[tuple, np.ndarray, np.ndarray], Any] | None = None,
     **tracker_options: Any,
 ) -> dict[str, tuple[list[Level], ConfigurationTracker]]:
     """One (DoF, poses) configuration over all noise levels, for each method of
@@ -167,6 +168,8 @@ def run_configuration(
                 d = tracker.vector - truth[k]
                 d[periodic] = np.angle(np.exp(1j * d[periodic]))
                 _record(out[m][-1], np.abs(d), prismatic, est, dt)
+                if on_sample is not None and m == next(iter(trackers)):
+                    on_sample(symbols, truth[k], np.array(tracker.vector))
             progress(1)
     return {m: (out[m], trackers[m]) for m in trackers}
 

@@ -178,8 +178,10 @@ def main(
     pictures: bool = True,
     variant: str = "kineverse",
     progress: bool = True,
+    record: bool = False,
 ) -> dict[str, Any]:
-    """Run the experiment; returns ``{robot: {part: summary}}`` plus the files written."""
+    """Run the experiment; returns ``{robot: {part: summary}}`` plus the files written.
+    ``record``: also an MCAP recording per push (``kineverse view --replay``)."""
     from ._pushing_plots import four_frames, plot_part
 
     robots = list(ROBOTS) if robot == "all" else [robot]
@@ -204,12 +206,22 @@ def main(
             files.append(str(plot_part(world, run, outdir / f"{name}_{p}_plots.png")))
             if pictures:
                 files.append(str(four_frames(world, run, outdir / f"{name}_{p}_frames.png")))
+            if record:
+                files.append(str(record_push(world, run, outdir / f"{name}_{p}.mcap")))
             bar.update(1)
     bar.close()
     (outdir / "table_4_4.md").write_text(table(results))
     summary = {n: {p: r.summary() for p, r in runs.items()} for n, runs in results.items()}
     (outdir / "pushing.json").write_text(json.dumps(summary, indent=1))
     return {"results": summary, "table": str(outdir / "table_4_4.md"), "files": files}
+
+
+def record_push(world: World, run: PartRun, path: FilePath, dt: float = 0.1) -> FilePath:
+    """A push as an MCAP recording: robot and kitchen, one sample per iteration."""
+    from ..interop.mcap import write_recording
+
+    write_recording(path, world.model, ((k * dt, s) for k, s in enumerate(run.states)))
+    return path
 
 
 def _progress(total: int, enabled: bool) -> Any:

@@ -52,9 +52,12 @@ def main(
     packages: Mapping[str, str] | None = None,
     progress: bool = True,
     backend: str = "c",
+    record: bool = False,
 ) -> dict[str, Any]:
     """Run the protocol, write the CSV, ``table_4_2.md`` and ``fig_4_20.png`` into ``out``
-    and return the summary (per configuration and for the largest one)."""
+    and return the summary (per configuration and for the largest one). ``record``: the
+    largest configuration's samples as ``tracker.mcap``, ground truth and estimate side
+    by side (``kineverse view --replay``)."""
     model = Model()
     root = load_urdf(model, urdf or assets.urdf("iai_kitchen"), packages=packages)
     configs = configurations(model, root, None if urdf else KITCHEN_GROUPS)
@@ -66,12 +69,15 @@ def main(
     bar = _progress(len(configs) * len(levels) * samples, progress, method)
     results = []
     start: dict[Any, float] = {}
+    recorded: list[tuple[tuple, np.ndarray, np.ndarray]] = []
     try:
         for frames in configs:
             runs = run_configuration(
                 model, frames, fk, levels, samples=samples, rng=rng, starts={method: start},
                 quarter=thesis_compat, progress=bar.update, max_iterations=max_iterations,
                 backend=backend,
+                on_sample=(lambda *a: recorded.append(a))
+                if record and frames is configs[-1] else None,
             )  # fmt: skip
             per, tracker = runs[method]
             start = tracker.estimate
@@ -92,10 +98,47 @@ def main(
         "cumulative": stats(largest, cumulative=True),
         "csv": str(_write_csv(outdir / f"tracker_{method}.csv", results)),
     }
+    if record:
+        summary["recording"] = str(
+            record_samples(outdir / "tracker.mcap", urdf or assets.urdf("iai_kitchen"),
+                           str(root), recorded, packages)
+        )  # fmt: skip
     summary["table"] = str(_write_table(outdir / "table_4_2.md", summary, urdf is None))
     summary["figure"] = str(_plot(outdir / "fig_4_20.png", results, summary, urdf is None))
     (outdir / f"summary_{method}.json").write_text(json.dumps(summary, indent=1))
     return summary
+
+
+def record_samples(
+    path: FilePath, source: Any, root: str, samples: list, packages: Any = None
+) -> FilePath:
+    """Samples (symbols, ground truth, estimate) as an MCAP recording of two copies of
+    the model, ``truth`` and ``estimate`` beside it (shifted along y), one per 0.1 s."""
+    import kineverse.math as km
+
+    from ..interop.mcap import write_recording
+    from ..model import Set
+
+    model = Model()
+    for prefix in ("truth", "estimate"):
+        load_urdf(model, source, prefix=prefix, packages=packages)
+    fk = ForwardKinematics(model, "truth", backend="casadi")
+    ys = np.stack(list(fk.poses(fk.vector()).values()))[:, 1, 3]
+    base = "estimate/links/" + model.get("estimate").root
+    shift = km.translation(0, float(ys.max() - ys.min()) + 1, 0)
+    model.insert_after(f"create {base}", "place estimate", Set(f"{base}/pose", shift))
+
+    def renamed(prefix: str, s: Any) -> Any:
+        return km.Position(prefix + s.dof[len(root) :])
+
+    def frames() -> Any:
+        for k, (symbols, truth, estimate) in enumerate(samples):
+            values = {renamed("truth", s): v for s, v in zip(symbols, truth, strict=True)}
+            values |= {renamed("estimate", s): v for s, v in zip(symbols, estimate, strict=True)}
+            yield 0.1 * k, values
+
+    write_recording(path, model, frames())
+    return path
 
 
 class _NoBar:

@@ -58,6 +58,11 @@ class LiveViewer(Viewer):
         self._subscriber = session.declare_subscriber(self._joint_states_key, self._on_state)
         self.on_user_values.append(self._publish)
 
+    @property
+    def version(self) -> int:
+        """The server's model version the mirror (and the view) reflects."""
+        return self.mirror.version
+
     def _publish(self, values: dict[km.Symbol, float]) -> None:
         self._publisher.put(joint_state_payload(values, self.source))
 

@@ -136,20 +136,22 @@ class BodyNodes:
     def set_poses(self, poses: Mapping[Path, np.ndarray], *, tolerance: float = 1e-9) -> int:
         """Move the frames to ``poses`` (T_world_frame); only frames that moved are sent.
         Returns the number of frames sent."""
-        moved = [
-            p
-            for p, T in poses.items()
-            if p in self.nodes and not np.allclose(self.nodes[p].pose, T, rtol=0, atol=tolerance)
-        ]
+        paths = [p for p in poses if p in self.nodes]
+        if not paths:
+            return 0
+        new = np.stack([poses[p] for p in paths])
+        old = np.stack([self.nodes[p].pose for p in paths])
+        # NaN (never sent) compares as moved
+        still = np.abs(new - old).reshape(len(paths), -1).max(axis=1) <= tolerance
+        moved = [i for i in range(len(paths)) if not still[i]]
         if not moved:
             return 0
-        stack = np.stack([poses[p] for p in moved])
-        wxyz, position = _wxyz_position(stack)
-        for i, path in enumerate(moved):
-            node = self.nodes[path]
-            node.pose = stack[i]
-            node.root.wxyz = wxyz[i]
-            node.root.position = position[i]
+        wxyz, position = _wxyz_position(new[moved])
+        for j, i in enumerate(moved):
+            node = self.nodes[paths[i]]
+            node.pose = new[i]
+            node.root.wxyz = wxyz[j]
+            node.root.position = position[j]
         return len(moved)
 
     def set_visibility(

@@ -101,6 +101,11 @@ class Viewer:
         host = self.server.get_host()
         return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"
 
+    @property
+    def version(self) -> int:
+        """The model version the view shows (in its status line)."""
+        return self.model.version
+
     # -- inputs ----------------------------------------------------------------------------
     def _mark_model(self, _paths: Any = None) -> None:
         self._model_dirty = True
@@ -172,7 +177,7 @@ class Viewer:
     def _status(self) -> None:
         n_dofs = len(self.poses.symbols) if self.poses else 0
         self.panel.status.content = (
-            f"**{self.title}** · version {self.model.version} · {len(self.nodes.nodes)} "
+            f"**{self.title}** · version {self.version} · {len(self.nodes.nodes)} "
             f"frames · {n_dofs} DoFs · update {self.updates}"
         )
 
