@@ -20,44 +20,36 @@ from typing import Literal
 from cyclonedds.core import Policy, Qos
 from cyclonedds.util import duration
 
+from ...errors import KineverseError
 from ._type_hash import type_hash
 
-__all__ = ["Profile", "qos"]
+__all__ = ["PROFILES", "Profile", "qos"]
 
 Profile = Literal["default", "tf", "latched", "states_in"]
 
 _BLOCKING = duration(milliseconds=100)
 
 
+#: profile → (reliable, transient local, keep-last depth)
+PROFILES: dict[str, tuple[bool, bool, int]] = {
+    "default": (True, False, 10),
+    "tf": (True, False, 100),
+    "latched": (True, True, 1),
+    "states_in": (False, False, 10),
+}
+
+
 def qos(profile: Profile, message: type | None = None, *, ignore_local: bool = False) -> Qos:
     """The Cyclone QoS of a ROS 2 ``profile`` (see the module docstring); with
     ``message``, the user data carries its type hash."""
-    if profile == "default":
-        policies = [
-            Policy.Reliability.Reliable(_BLOCKING),
-            Policy.Durability.Volatile,
-            Policy.History.KeepLast(10),
-        ]
-    elif profile == "tf":
-        policies = [
-            Policy.Reliability.Reliable(_BLOCKING),
-            Policy.Durability.Volatile,
-            Policy.History.KeepLast(100),
-        ]
-    elif profile == "latched":
-        policies = [
-            Policy.Reliability.Reliable(_BLOCKING),
-            Policy.Durability.TransientLocal,
-            Policy.History.KeepLast(1),
-        ]
-    elif profile == "states_in":
-        policies = [
-            Policy.Reliability.BestEffort,
-            Policy.Durability.Volatile,
-            Policy.History.KeepLast(10),
-        ]
-    else:
-        raise ValueError(f"unknown QoS profile {profile!r}")
+    if profile not in PROFILES:
+        raise KineverseError(f"unknown QoS profile {profile!r}; profiles: {', '.join(PROFILES)}")
+    reliable, latched, depth = PROFILES[profile]
+    policies = [
+        Policy.Reliability.Reliable(_BLOCKING) if reliable else Policy.Reliability.BestEffort,
+        Policy.Durability.TransientLocal if latched else Policy.Durability.Volatile,
+        Policy.History.KeepLast(depth),
+    ]
     if message is not None:
         policies.append(Policy.Userdata(f"typehash={type_hash(message)};".encode()))
     if ignore_local:

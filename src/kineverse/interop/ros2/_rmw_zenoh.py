@@ -33,7 +33,7 @@ from cyclonedds.idl import IdlStruct
 
 from ...errors import KineverseError
 from ._msgs import dds_type_name, ros_type_name
-from ._qos import Profile
+from ._qos import PROFILES, Profile
 from ._type_hash import type_hash
 
 __all__ = [
@@ -46,16 +46,15 @@ __all__ = [
     "topic_keyexpr",
 ]
 
-#: (reliability, durability, history, depth) of the profiles, in rmw's enum values
-#: (reliability 1 reliable / 2 best effort; durability 1 transient local / 2 volatile;
-#: history 1 keep last). ROS 2's default profile is (1, 2, 1, 10).
-_PROFILES: dict[str, tuple[int, int, int, int]] = {
-    "default": (1, 2, 1, 10),
-    "tf": (1, 2, 1, 100),
-    "latched": (1, 1, 1, 1),
-    "states_in": (2, 2, 1, 10),
-}
-_DEFAULT = _PROFILES["default"]
+_DEFAULT = (1, 2, 1, 10)  # ROS 2's default profile in rmw's enums (see _rmw_qos)
+
+
+def _rmw_qos(profile: Profile) -> tuple[int, int, int, int]:
+    """(reliability, durability, history, depth) in rmw's enum values: reliability 1
+    reliable / 2 best effort; durability 1 transient local / 2 volatile; history 1 keep
+    last."""
+    reliable, latched, depth = PROFILES[profile]
+    return (1 if reliable else 2, 1 if latched else 2, 1, depth)
 
 
 def _mangle(name: str) -> str:
@@ -73,7 +72,7 @@ def topic_keyexpr(domain_id: int, topic: str, message: type) -> str:
 
 def qos_keyexpr(profile: Profile) -> str:
     """The QoS part of a liveliness token (empty fields are ROS 2's defaults)."""
-    values = _PROFILES[profile]
+    values = _rmw_qos(profile)
     rel, dur, hist, depth = (
         str(v) if v != d else "" for v, d in zip(values, _DEFAULT, strict=True)
     )
@@ -205,14 +204,14 @@ class ZenohTransport:
     def writer(self, topic: str, message: type, profile: Profile) -> _Writer:
         key = topic_keyexpr(self.domain_id, topic, message)
         token = self._token("MP", topic, message, profile)
-        if _PROFILES[profile][1] == 1:  # transient local
+        if PROFILES[profile][1]:  # transient local
             from zenoh.ext import CacheConfig, declare_advanced_publisher
 
             try:
                 publisher = declare_advanced_publisher(
                     self.session,
                     key,
-                    cache=CacheConfig(max_samples=_PROFILES[profile][3]),
+                    cache=CacheConfig(max_samples=PROFILES[profile][2]),
                     publisher_detection=True,
                 )
             except self._zenoh.ZError as exc:
