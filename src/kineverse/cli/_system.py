@@ -61,6 +61,11 @@ def run_sim(args: argparse.Namespace) -> int:
         session.close()
         raise
     _stop_on_signal(node.stop)
+    recorder = None
+    if args.record:
+        from ..sim import FrameRecorder
+
+        recorder = FrameRecorder(node.sim, args.record, interval=args.record_interval)
     print(
         f"kineverse: simulating {args.robot} with {', '.join(map(str, node.passive))} "
         f"(camera {node.camera}, α = {args.noise:g}); commands on "
@@ -71,10 +76,14 @@ def run_sim(args: argparse.Namespace) -> int:
     for o in node.openings:
         print(f"kineverse: will open {o.part} to {o.q:g} at t = {o.t:g} s", file=sys.stderr)
     try:
-        summary = node.run(args.duration)
+        summary = node.run(args.duration, on_tick=recorder)
     finally:
+        if recorder is not None:
+            summary_frames = recorder.close()
         node.close()
         session.close()
+    if recorder is not None:
+        summary["frames"] = summary_frames
     print(json.dumps(summary), flush=True)
     return 0
 
@@ -153,6 +162,13 @@ def _add_sim(commands: Any) -> None:
         help="start position of a DoF (repeatable)",
     )
     p.add_argument("--duration", type=float, default=None, help="sim seconds, then stop")
+    p.add_argument("--record", default=None, metavar="DIR", help="render PNG frames into DIR")
+    p.add_argument(
+        "--record-interval",
+        type=float,
+        default=0.5,
+        help="sim seconds between frames (default: %(default)s)",
+    )
     p.add_argument(
         "--damping",
         type=float,
@@ -169,6 +185,223 @@ def _add_sim(commands: Any) -> None:
     p.set_defaults(run=run_sim, timeout=10.0)
 
 
+def _serve_until_stopped(node: Any, session: Any, what: str) -> int:
+    stop = threading.Event()
+    _stop_on_signal(stop.set)
+    print(f"kineverse: {what}", file=sys.stderr, flush=True)
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        node.close()
+        session.close()
+    return 0
+
+
+def run_track(args: argparse.Namespace) -> int:
+    from ..apps import TrackerNode
+
+    session = _session(args)
+    try:
+        node = TrackerNode(
+            session,
+            args.world,
+            object=args.object,
+            frames=args.frames,
+            iterations=args.iterations,
+            method=args.method,
+            rate=args.rate,
+            timeout=args.timeout,
+        )
+    except BaseException:
+        session.close()
+        raise
+    what = (
+        f"tracking {len(node.names)} DoF of {args.object} from {len(node.tracker.frames)} "
+        f"frames ({args.method}, {args.iterations} iterations per update); estimates on "
+        f"{node.keys.joint_states}"
+    )
+    return _serve_until_stopped(node, session, what)
+
+
+def run_tidy(args: argparse.Namespace) -> int:
+    from ..apps import OpenMonitor, TidyBehaviour, robot_setup
+
+    setup = robot_setup(args.robot)
+    session = _session(args)
+    try:
+        node = TidyBehaviour(session, args.world, setup, object=args.object,
+                             push_timeout=args.push_timeout, timeout=args.timeout)  # fmt: skip
+        node.monitor = OpenMonitor(
+            [s.dof for s in node.dofs], open_above=args.open_above,
+            closed_below=args.closed_below, confidence=args.confidence, hold=args.hold,
+        )  # fmt: skip
+        if args.prepare:
+            node.prepare()
+    except BaseException:
+        session.close()
+        raise
+    what = (
+        f"keeping {args.object} tidy with {setup.prefix} (open: q − {args.confidence:g}σ > "
+        f"{args.open_above:g} for {args.hold:g} s; closed: q < {args.closed_below:g}); "
+        f"commands on {node.keys.commands(setup.prefix)}"
+    )
+    return _serve_until_stopped(node, session, what)
+
+
+def _add_track(commands: Any) -> None:
+    p = commands.add_parser(
+        "track",
+        help="track an object's configuration from pose observations",
+        description="Mirror the object's model, take pose observations from "
+        "kineverse/<world>/observations, estimate the configuration with the "
+        "configuration tracker and publish it as joint states (with per-DoF σ) for the "
+        "frame publisher, the viewer and the tidy-up behaviour. Stops on Ctrl-C or SIGTERM.",
+    )
+    p.add_argument("--object", default="iai_kitchen", help="object path (default: %(default)s)")
+    p.add_argument("--frames", nargs="+", default=None, metavar="LINK",
+                   help="links to track (default: every link that moves)")  # fmt: skip
+    p.add_argument("--iterations", type=int, default=3, help="per update (default: 3)")
+    p.add_argument("--rate", type=float, default=30.0, help="max updates/s (default: 30)")
+    p.add_argument("--method", choices=("default", "thesis"), default="default",
+                   help="tracker method (default: %(default)s)")  # fmt: skip
+    _connection(p)
+    p.set_defaults(run=run_track, timeout=10.0)
+
+
+def _add_tidy(commands: Any) -> None:
+    from ..apps import ROBOTS
+
+    p = commands.add_parser(
+        "tidy",
+        help="the tidy-up behaviour: push open parts of an object closed",
+        description="The thesis' two-state behaviour: monitor the tracked configuration; "
+        "when a DoF is open (beyond the threshold by the tracker's uncertainty, for a hold "
+        "time), push it closed with the pushing controller, driven by the robot's measured "
+        "state; otherwise tuck, return to the waiting pose and sweep the gaze along the "
+        "kitchen. One command per robot joint state. Stops on Ctrl-C or SIGTERM.",
+    )
+    p.add_argument("--robot", choices=ROBOTS, required=True, help="robot (its model path: "
+                   "pr2 or fetch)")  # fmt: skip
+    p.add_argument("--object", default="iai_kitchen", help="object path (default: %(default)s)")
+    p.add_argument("--open-above", type=float, default=0.05, help="m or rad (default: 0.05)")
+    p.add_argument("--closed-below", type=float, default=0.02, help="m or rad (default: 0.02)")
+    p.add_argument("--confidence", type=float, default=2.0, help="z of q − zσ (default: 2)")
+    p.add_argument("--hold", type=float, default=0.3, help="s a decision must hold (0.3)")
+    p.add_argument("--push-timeout", type=float, default=60.0, help="s per push (default: 60)")
+    p.add_argument("--prepare", action="store_true",
+                   help="build every DoF's pushing controller before starting")  # fmt: skip
+    _connection(p)
+    p.set_defaults(run=run_tidy, timeout=10.0)
+
+
+def run_demo_kitchen(args: argparse.Namespace) -> int:
+    from ..demos import kitchen
+    from ..demos._kitchen_run import parse_fault
+    from ..sim import Opening, parse_opening, random_openings
+
+    openings = [parse_opening(o) for o in args.open or ()]
+    if args.random_openings:
+        from ..apps import KITCHEN
+
+        openings += random_openings(_pushable(KITCHEN), args.random_openings,
+                                    seed=args.seed, interval=args.opening_interval)  # fmt: skip
+    if not openings:
+        openings = list(kitchen.DEFAULT_OPENINGS)
+    openings = [
+        o if "/" in o.part else Opening(f"iai_kitchen/joints/{_joint(o.part)}", o.q, o.t)
+        for o in openings
+    ]
+    report = kitchen.main(
+        robot=args.robot, noise=args.noise, openings=openings, duration=args.duration,
+        out=args.out, realtime_factor=args.realtime_factor, seed=args.seed,
+        faults=[parse_fault(f) for f in args.fault or ()], progress=not args.no_progress,
+        record_interval=args.record_interval or None,
+    )  # fmt: skip
+    print(json.dumps({k: v for k, v in report.items() if k not in ("triggers",)}))
+    print(f"wrote {report['figure']} and {args.out}/report.json", file=sys.stderr)
+    return 0 if report["closed"] == report["opened"] and not report["false_triggers"] else 1
+
+
+def _joint(name: str) -> str:
+    return name if name.endswith("_joint") else f"{name}_joint"
+
+
+def _pushable(kitchen: str) -> list[Any]:
+    """The pushable DoF with the kitchen URDF's ranges (drawers 0.48 m, doors π/2)."""
+    from ..model import Path
+    from ..sim import SimJoint
+
+    return [
+        SimJoint(
+            f"{kitchen}/joints/{n}",
+            Path(kitchen),
+            "hinge" if "door" in n else "slide",
+            False,
+            0.0,
+            1.5707963 if "door" in n else 0.48,
+        )
+        for n in PUSHABLE
+    ]
+
+
+#: the DoF the thesis' online tracker observed (experiments.md §5.6, paths fixed): 9
+#: drawers and 3 doors the robot can push closed from in front of the sink and oven
+PUSHABLE = (
+    "sink_area_trash_drawer_main_joint",
+    "sink_area_left_upper_drawer_main_joint",
+    "sink_area_left_middle_drawer_main_joint",
+    "sink_area_left_bottom_drawer_main_joint",
+    "sink_area_dish_washer_door_joint",
+    "oven_area_area_middle_upper_drawer_main_joint",
+    "oven_area_area_middle_lower_drawer_main_joint",
+    "oven_area_area_left_drawer_main_joint",
+    "oven_area_area_right_drawer_main_joint",
+    "fridge_area_lower_drawer_main_joint",
+)
+
+
+def _add_demo(demos: Any) -> None:
+    from ..apps import ROBOTS
+
+    p = demos.add_parser(
+        "kitchen",
+        help="thesis §4.2.4: server, simulator, tracker and tidy-up behaviour as processes",
+        description="Start a model server, upload the kitchen and the robot, start the "
+        "simulator, the tracker and the tidy-up behaviour as separate processes, open parts "
+        "during the run, stop everything and write a report (report.json): time from "
+        "opening to closed (q < 0.02) per part, false triggers, tracker error against the "
+        "simulator's ground truth, command rate and solve times, a plot (kitchen.png) and "
+        "rendered frames (frames/, kitchen.gif). Exit status 1 if a part stayed open or a "
+        "false trigger happened.",
+        epilog="example:\n  kineverse demo kitchen --robot pr2 --noise 0.03 "
+        "--open sink_area_trash_drawer_main=0.3@3 --duration 40 --out kitchen",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--robot", choices=ROBOTS, default="pr2", help="(default: %(default)s)")
+    p.add_argument("--noise", type=float, default=0.01, metavar="ALPHA",
+                   help="α of σ = 2^(α·d) − 1 (default: %(default)s)")  # fmt: skip
+    p.add_argument("--open", action="append", default=None, metavar="PART=Q@T",
+                   help="open a kitchen part at sim time T (repeatable; default: "
+                   "sink_area_left_upper_drawer_main=0.3@3)")  # fmt: skip
+    p.add_argument("--random-openings", type=int, default=0, metavar="N",
+                   help="open N random pushable parts, one every --opening-interval s")  # fmt: skip
+    p.add_argument("--opening-interval", type=float, default=25.0, help="s (default: 25)")
+    p.add_argument("--seed", type=int, default=0, help="noise and openings (default: 0)")
+    p.add_argument("--duration", type=float, default=30.0, help="sim s (default: 30)")
+    p.add_argument("--realtime-factor", type=float, default=1.0, help="(default: 1)")
+    p.add_argument("--fault", action="append", default=None, metavar="PROCESS@T",
+                   help="SIGKILL server|tracker|tidy at sim time T, restart 2 s later")  # fmt: skip
+    p.add_argument("--record-interval", type=float, default=0.5,
+                   help="sim s between rendered frames; 0: none (default: 0.5)")  # fmt: skip
+    p.add_argument("--out", default="kitchen", help="output directory (default: %(default)s)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run_demo_kitchen)
+
+
 def add_commands(commands: Any, demos: Any) -> None:
     """Register ``sim``, ``track``, ``tidy`` and ``demo kitchen``."""
     _add_sim(commands)
+    _add_track(commands)
+    _add_tidy(commands)
+    _add_demo(demos)

@@ -26,6 +26,7 @@ from ._node import SimulatorNode as SimulatorNode
 from ._observe import PoseObserver as PoseObserver
 from ._observe import noise_sigma as noise_sigma
 from ._physics import Simulation as Simulation
+from ._render import FrameRecorder as FrameRecorder
 from ._render import Renderer as Renderer
 
 __all__ = [name for name in dir() if not name.startswith("_")]

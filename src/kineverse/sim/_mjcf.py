@@ -78,13 +78,15 @@ class BaseDrive:
     linear_speed: float | None = None
     angular_speed: float | None = None
     wheel_speed: float | None = None
+    wheels: tuple[str, str] | None = None
 
     @property
     def inputs(self) -> tuple[str, ...]:
-        """The DoF names whose velocities command this base."""
+        """The DoF names whose velocities command this base: x, y, θ of an omni base; the
+        (left, right) wheels of a diff drive (its URDF wheel joints if it names them)."""
         if self.kind == "omni":
             return self.dofs
-        return (f"{self.joint}/wheel_left", f"{self.joint}/wheel_right")
+        return self.wheels or (f"{self.joint}/wheel_left", f"{self.joint}/wheel_right")
 
 
 @dataclass
@@ -301,6 +303,7 @@ class _Builder:
                 wheel_radius=joint.wheel_radius,
                 wheel_separation=joint.wheel_separation,
                 wheel_speed=joint.wheel_speed,
+                wheels=joint.wheel_joints,
             )
 
     def _inertial(self, body: ET.Element, link: Any, robot: bool, movable: bool) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 
 from ._physics import Simulation
 
-__all__ = ["Renderer"]
+__all__ = ["FrameRecorder", "Renderer"]
 
 
 class Renderer:
@@ -26,10 +26,10 @@ class Renderer:
         *,
         width: int = 640,
         height: int = 480,
-        lookat: Sequence[float] = (0.8, 0.3, 0.5),
-        distance: float = 4.5,
-        azimuth: float = 20.0,
-        elevation: float = -35.0,
+        lookat: Sequence[float] = (0.9, 0.5, 0.5),
+        distance: float = 4.0,
+        azimuth: float = 75.0,
+        elevation: float = -25.0,
     ) -> None:
         import mujoco
 
@@ -90,3 +90,33 @@ class Renderer:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class FrameRecorder:
+    """Renders ``sim`` into ``directory/frame_NNNN.png`` every ``interval`` s of sim time;
+    call it after each step (``SimulatorNode.run(on_tick=recorder)``)."""
+
+    def __init__(
+        self, sim: Simulation, directory: str | FilePath, *, interval: float = 0.5, **camera: Any
+    ) -> None:
+        self.directory = FilePath(directory)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self.renderer = Renderer(sim, **camera)
+        self.interval = interval
+        self.files: list[str] = []
+        self._next = sim.time
+
+    def __call__(self, node: Any = None) -> None:
+        sim = self.renderer.sim
+        if sim.time + 1e-9 >= self._next:
+            self._next += self.interval
+            self.files.append(
+                str(self.renderer.save(self.directory / f"frame_{len(self.files):04d}.png"))
+            )
+
+    def close(self) -> dict[str, Any]:
+        """Stop; returns what was written and how it was drawn."""
+        backend = self.renderer.backend
+        self.renderer.close()
+        return {"directory": str(self.directory), "count": len(self.files),
+                "backend": backend, "reason": self.renderer.reason}  # fmt: skip

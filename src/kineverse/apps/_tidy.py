@@ -1,0 +1,230 @@
+"""The tidy-up behaviour (thesis §4.2.4, Fig. 4.28): monitor the tracked configuration of
+an object; when a part is open, push it closed with the pushing controller; otherwise run
+the idle controller. Commands go to the simulator at the robot's joint-state rate."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+
+from .. import math as km
+from ..errors import KineverseError, QPError
+from ..model import Path
+from ..network import PROTOCOL_VERSION, OperationsClient
+from ..sim import SimKeys, command_message, read_state
+from ._idle import IdleController
+from ._monitor import OpenMonitor
+from ._scenario import RobotSetup
+
+__all__ = ["TidyBehaviour"]
+
+
+def _wait(mirror: OperationsClient, paths: list[str], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while not all(mirror.model.has(p) for p in paths):
+        if time.monotonic() > deadline:
+            missing = [p for p in paths if not mirror.model.has(p)]
+            raise KineverseError(f"the server has no {', '.join(missing)}: upload it first")
+        time.sleep(0.05)
+
+
+class TidyBehaviour:
+    """Keeps ``object`` closed with ``setup``'s robot (a network node).
+
+    Robot states and the tracked configuration both arrive on ``…/joint_states`` (the
+    simulator's robot DoF with ``stamp``; the tracker's object DoF with ``sigma``). On every
+    robot state the behaviour computes one command: the pushing controller's for the
+    current target, else the idle controller's; Δt is the difference of the states' stamps.
+    Events (trigger, closed, gave up) and statistics go to ``…/tidy/status``.
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        world: str,
+        setup: RobotSetup,
+        *,
+        object: str = "iai_kitchen",
+        monitor: OpenMonitor | None = None,
+        push_timeout: float = 60.0,
+        timeout: float = 10.0,
+        backend: Any = "c",
+    ) -> None:
+        from ..geometry import CollisionScene
+
+        self.keys = SimKeys(world)
+        self.setup, self.object = setup, Path(object)
+        self.push_timeout = push_timeout
+        self.mirror = OperationsClient(session, world, timeout=timeout)
+        try:
+            _wait(self.mirror, [setup.prefix, str(object)], timeout)
+            self.model = self.mirror.model
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                self.scene = CollisionScene(self.model, on_error="warn")
+            self.idle = IdleController(self.model, setup, backend=backend)
+        except BaseException:
+            self.mirror.close()
+            raise
+        joints = self.model.get(self.object).joints.values()
+        self.dofs = [s for j in joints for s in j.dofs()]
+        self.monitor = monitor or OpenMonitor([s.dof for s in self.dofs])
+        self._pushers: dict[str, Any] = {}
+        self.backend = backend
+        self.robot: dict[km.Symbol, float] = {}
+        self.tracked: dict[str, float] = {}
+        self.target: str | None = None
+        self._target_since = 0.0
+        self.events: list[dict[str, Any]] = []
+        self.solve_ms: list[float] = []
+        self.commands = 0
+        self._stamp: float | None = None
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._pending: tuple[float, dict[str, float]] | None = None
+        name = setup.prefix.rsplit("/", 1)[-1]
+        self._commands = session.declare_publisher(self.keys.commands(name))
+        self._status = session.declare_publisher(f"{self.keys.root}/tidy/status")
+        self._states = session.declare_subscriber(self.keys.joint_states, self._on_state)
+        self._thread = threading.Thread(target=self._loop, daemon=True, name="tidy")
+        self._thread.start()
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_state(self, sample: Any) -> None:
+        try:
+            values, doc = read_state(sample.payload.to_bytes())
+        except Exception:
+            return
+        stamp = float(doc.get("stamp", 0.0))
+        if any(n.startswith(f"{self.setup.prefix}/") for n in values):
+            with self._lock:
+                self._pending = (stamp, values)
+            self._wake.set()
+        elif any(n.startswith(f"{self.object}/") for n in values):
+            sd = dict(zip(values, doc.get("sigma") or [0.0] * len(values), strict=False))
+            with self._lock:
+                self.tracked.update(values)
+                for dof in self.monitor.update(stamp, values, sd):
+                    if self.monitor.is_open(dof):
+                        self._event("open", dof, stamp, values[dof], sd.get(dof, 0.0))
+
+    def _event(self, kind: str, dof: str, stamp: float, q: float, sd: float = 0.0) -> None:
+        event = {"event": kind, "dof": dof, "stamp": stamp, "q": q, "sd": sd}
+        self.events.append(event)
+        self._status.put(json.dumps({"v": PROTOCOL_VERSION, **event}))
+
+    # -- the loop --------------------------------------------------------------------------
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            if not self._wake.wait(0.2):
+                continue
+            self._wake.clear()
+            with self._lock:
+                pending, self._pending = self._pending, None
+            if pending is None:
+                continue
+            stamp, values = pending
+            try:
+                self._tick(stamp, values)
+            except Exception as exc:  # keep serving; say what went wrong
+                warnings.warn(f"tidy: {type(exc).__name__}: {exc}", RuntimeWarning, stacklevel=1)
+
+    def _tick(self, stamp: float, values: dict[str, float]) -> None:
+        self.robot = {km.Position(n): v for n, v in values.items()}
+        dt = 0.02 if self._stamp is None else float(np.clip(stamp - self._stamp, 1e-3, 0.1))
+        self._stamp = stamp
+        with self._lock:
+            tracked = dict(self.tracked)
+            self._choose(stamp, tracked)
+            target = self.target
+        start = time.perf_counter()
+        if target is not None:
+            state = dict(self.robot)
+            state[km.Position(target)] = tracked.get(target, 0.0)
+            try:
+                command = self._pusher(target).step(state, dt)
+            except QPError as exc:
+                self._finish("failed", target, stamp, tracked, str(exc))
+                command = self.idle.step(self.robot, stamp, dt)
+        else:
+            command = self.idle.step(self.robot, stamp, dt)
+        solve_ms = (time.perf_counter() - start) * 1e3
+        self.solve_ms.append(solve_ms)
+        prefix = f"{self.setup.prefix}/"
+        out = {s.name: v for s, v in command.items() if s.dof.startswith(prefix)}
+        self._commands.put(command_message(out, stamp=stamp, solve_ms=solve_ms))
+        self.commands += 1
+        if self.commands % 50 == 0:
+            self._status.put(json.dumps({"v": PROTOCOL_VERSION, **self.stats()}))
+
+    def _choose(self, stamp: float, tracked: dict[str, float]) -> None:
+        if self.target is not None:
+            if not self.monitor.is_open(self.target):
+                self._finish("closed", self.target, stamp, tracked)
+            elif stamp - self._target_since > self.push_timeout:
+                self._finish("gave up", self.target, stamp, tracked)
+        if self.target is None:
+            candidates = self.monitor.open()
+            if candidates:
+                self.target, self._target_since = candidates[0], stamp
+                self._pusher(self.target).reset()
+                self._event("trigger", self.target, stamp, tracked.get(self.target, 0.0))
+
+    def _finish(self, kind: str, dof: str, stamp: float, tracked: dict, why: str = "") -> None:
+        self._event(kind, dof, stamp, tracked.get(dof, 0.0))
+        if kind != "closed":
+            self.monitor.force_closed(dof)
+            if why:
+                warnings.warn(f"tidy: push of {dof} {kind}: {why}", RuntimeWarning, stacklevel=2)
+        self.target = None
+
+    def _pusher(self, dof: str) -> Any:
+        found = self._pushers.get(dof)
+        if found is None:
+            from ..motion import PushingController
+
+            s = self.setup
+            found = self._pushers[dof] = PushingController(
+                self.model,
+                self.scene,
+                robot=s.prefix,
+                contact_link=f"{s.prefix}/links/{s.contact_link}",
+                target=km.Position(dof),
+                base=s.base,
+                camera=f"{s.prefix}/links/{s.camera}",
+                camera_axis=s.camera_axis,
+                backend=self.backend,
+                dt=0.02,
+            )
+        return found
+
+    def prepare(self, dofs: list[str] | None = None) -> None:
+        """Build the pushing controllers now (each compiles its QP once) instead of at the
+        first trigger."""
+        for dof in dofs if dofs is not None else [s.dof for s in self.dofs]:
+            try:
+                self._pusher(dof)
+            except KineverseError as exc:
+                warnings.warn(f"tidy: cannot push {dof}: {exc}", RuntimeWarning, stacklevel=2)
+
+    def stats(self) -> dict[str, Any]:
+        ms = np.array(self.solve_ms[-5000:]) if self.solve_ms else np.zeros(1)
+        return {
+            "commands": self.commands,
+            "solve_ms": {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99))},
+            "target": self.target,
+            "triggers": sum(e["event"] == "trigger" for e in self.events),
+        }
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        for thing in (self._states, self._commands, self._status):
+            thing.undeclare()
+        self.mirror.close()
