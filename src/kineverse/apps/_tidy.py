@@ -40,7 +40,8 @@ class TidyBehaviour:
     simulator's robot DoF with ``stamp``; the tracker's object DoF with ``sigma``). On every
     robot state the behaviour computes one command: the pushing controller's for the
     current target, else the idle controller's; Δt is the difference of the states' stamps.
-    Events (trigger, closed, gave up) and statistics go to ``…/tidy/status``.
+    Events (open, trigger, closed, gave up, failed) and statistics go to ``…/tidy/status``;
+    ``monitor`` holds :class:`OpenMonitor` options (thresholds, confidence, hold time).
     """
 
     def __init__(
@@ -50,7 +51,7 @@ class TidyBehaviour:
         setup: RobotSetup,
         *,
         object: str = "iai_kitchen",
-        monitor: OpenMonitor | None = None,
+        monitor: dict[str, float] | None = None,
         push_timeout: float = 60.0,
         timeout: float = 10.0,
         backend: Any = "c",
@@ -73,7 +74,7 @@ class TidyBehaviour:
             raise
         joints = self.model.get(self.object).joints.values()
         self.dofs = [s for j in joints for s in j.dofs()]
-        self.monitor = monitor or OpenMonitor([s.dof for s in self.dofs])
+        self.monitor = OpenMonitor([s.dof for s in self.dofs], **(monitor or {}))
         self._pushers: dict[str, Any] = {}
         self.backend = backend
         self.robot: dict[km.Symbol, float] = {}

@@ -11,7 +11,34 @@ import threading
 from typing import Any
 
 from ..errors import KineverseError
-from ._network import _connection, _session
+from ._network import _check_listening, _connection
+
+
+def _node(args: argparse.Namespace, build: Any) -> tuple[Any, Any]:
+    """A session and ``build(session)``, retried until ``--timeout`` while the server is
+    not there yet (a node restarted during a server restart waits for it)."""
+    import time
+
+    from ..network import open_session
+
+    deadline = time.monotonic() + args.timeout
+    if args.config:
+        session = open_session(config_file=args.config)
+    else:
+        _check_listening(args.connect, grace=args.timeout)
+        session = open_session(connect=[args.connect])
+    while True:
+        try:
+            return session, build(session)
+        except KineverseError as exc:
+            if time.monotonic() > deadline:
+                session.close()
+                raise
+            print(f"kineverse: waiting for the server ({exc})", file=sys.stderr, flush=True)
+            time.sleep(0.5)
+        except BaseException:
+            session.close()
+            raise
 
 
 def _assignments(items: list[str] | None, what: str) -> dict[str, float]:
@@ -36,9 +63,9 @@ def run_sim(args: argparse.Namespace) -> int:
     from ..sim import SimulatorNode, parse_opening
 
     openings = [parse_opening(o) for o in args.open or ()]
-    session = _session(args)
-    try:
-        node = SimulatorNode(
+    session, node = _node(
+        args,
+        lambda session: SimulatorNode(
             session,
             args.world,
             robot=args.robot,
@@ -56,10 +83,8 @@ def run_sim(args: argparse.Namespace) -> int:
             timeout=args.timeout,
             damping=args.damping,
             part_mass=args.part_mass,
-        )
-    except BaseException:
-        session.close()
-        raise
+        ),
+    )
     _stop_on_signal(node.stop)
     recorder = None
     if args.record:
@@ -201,9 +226,9 @@ def _serve_until_stopped(node: Any, session: Any, what: str) -> int:
 def run_track(args: argparse.Namespace) -> int:
     from ..apps import TrackerNode
 
-    session = _session(args)
-    try:
-        node = TrackerNode(
+    session, node = _node(
+        args,
+        lambda session: TrackerNode(
             session,
             args.world,
             object=args.object,
@@ -212,10 +237,8 @@ def run_track(args: argparse.Namespace) -> int:
             method=args.method,
             rate=args.rate,
             timeout=args.timeout,
-        )
-    except BaseException:
-        session.close()
-        raise
+        ),
+    )
     what = (
         f"tracking {len(node.names)} DoF of {args.object} from {len(node.tracker.frames)} "
         f"frames ({args.method}, {args.iterations} iterations per update); estimates on "
@@ -225,22 +248,20 @@ def run_track(args: argparse.Namespace) -> int:
 
 
 def run_tidy(args: argparse.Namespace) -> int:
-    from ..apps import OpenMonitor, TidyBehaviour, robot_setup
+    from ..apps import TidyBehaviour, robot_setup
 
     setup = robot_setup(args.robot)
-    session = _session(args)
-    try:
-        node = TidyBehaviour(session, args.world, setup, object=args.object,
+
+    def build(session: Any) -> Any:
+        monitor = {"open_above": args.open_above, "closed_below": args.closed_below,
+                   "confidence": args.confidence, "hold": args.hold}  # fmt: skip
+        node = TidyBehaviour(session, args.world, setup, object=args.object, monitor=monitor,
                              push_timeout=args.push_timeout, timeout=args.timeout)  # fmt: skip
-        node.monitor = OpenMonitor(
-            [s.dof for s in node.dofs], open_above=args.open_above,
-            closed_below=args.closed_below, confidence=args.confidence, hold=args.hold,
-        )  # fmt: skip
         if args.prepare:
             node.prepare()
-    except BaseException:
-        session.close()
-        raise
+        return node
+
+    session, node = _node(args, build)
     what = (
         f"keeping {args.object} tidy with {setup.prefix} (open: q − {args.confidence:g}σ > "
         f"{args.open_above:g} for {args.hold:g} s; closed: q < {args.closed_below:g}); "

@@ -47,8 +47,12 @@ def run(
     record_interval: float | None = 0.5,
     progress: bool = True,
     startup_timeout: float = 120.0,
+    track_options: Sequence[str] = (),
+    tidy_options: Sequence[str] = (),
 ) -> dict[str, Any]:
-    """Run the scenario; returns the report (also written to ``out/report.json``)."""
+    """Run the scenario; returns the report (also written to ``out/report.json``).
+    ``track_options`` / ``tidy_options`` are extra command-line options of the tracker and
+    the behaviour (e.g. ``("--method", "thesis")``)."""
     setup = robot_setup(robot)
     out = FilePath(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -69,8 +73,10 @@ def run(
         writer.submit(upload_changes(robot))
         writer.close()
         recording.listen(session, world, setup.prefix, KITCHEN)
-        procs.start("tracker", "track", "--object", KITCHEN, "--timeout", "60")
-        procs.start("tidy", "tidy", "--robot", robot, "--object", KITCHEN, "--timeout", "60")
+        procs.start("tracker", "track", "--object", KITCHEN, "--timeout", "60", *track_options)
+        procs.start(
+            "tidy", "tidy", "--robot", robot, "--object", KITCHEN, "--timeout", "60", *tidy_options
+        )
         for name, line in (("tracker", "kineverse: tracking"), ("tidy", "kineverse: keeping")):
             _wait_for_line(out / f"{name}.log", line, procs.running[name], startup_timeout)
         sim_args = ["sim", "--robot", setup.prefix, "--noise", str(noise), "--seed",
