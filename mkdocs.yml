@@ -17,6 +17,7 @@ nav:
   - Simulator: sim.md
   - ROS 2: ros2.md
   - Viewer and recordings: viewer.md
+  - Kitchen system: kitchen.md
   - API reference:
       - kineverse.math: api/math.md
       - kineverse.model: api/model.md
@@ -25,6 +26,7 @@ nav:
       - kineverse.motion: api/motion.md
       - kineverse.network: api/network.md
       - kineverse.sim: api/sim.md
+      - kineverse.apps: api/apps.md
       - kineverse.viewer: api/viewer.md
       - kineverse.interop: api/interop.md
       - kineverse.interop.ros2: api/ros2.md

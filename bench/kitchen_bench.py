@@ -40,7 +40,9 @@ THESIS_RULES = ("--confidence", "0", "--open-above", "0.02", "--hold", "0")
 
 
 def openings(interval: float) -> list[Opening]:
-    return [Opening(f"iai_kitchen/joints/{p}", 0.3, 3.0 + k * interval) for k, p in enumerate(PARTS)]
+    return [
+        Opening(f"iai_kitchen/joints/{p}", 0.3, 3.0 + k * interval) for k, p in enumerate(PARTS)
+    ]
 
 
 def main() -> int:

@@ -7,6 +7,7 @@ import sys
 import pytest
 
 import kineverse
+import kineverse.apps as kapps
 import kineverse.assets
 import kineverse.geometry as kgeo
 import kineverse.interop.mcap as kmcap
@@ -33,6 +34,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
         kmotion,
         knet,
         ksim,
+        kapps,
         kview,
         kmcap,
         kros2,

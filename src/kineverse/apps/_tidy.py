@@ -42,6 +42,8 @@ class TidyBehaviour:
     current target, else the idle controller's; Δt is the difference of the states' stamps.
     Events (open, trigger, closed, gave up, failed) and statistics go to ``…/tidy/status``;
     ``monitor`` holds :class:`OpenMonitor` options (thresholds, confidence, hold time).
+    With ``prepare`` a background thread builds every DoF's pushing controller from the
+    start, so a trigger does not wait for one to compile.
     """
 
     def __init__(
@@ -55,6 +57,7 @@ class TidyBehaviour:
         push_timeout: float = 60.0,
         timeout: float = 10.0,
         backend: Any = "c",
+        prepare: bool = True,
     ) -> None:
         from ..geometry import CollisionScene
 
@@ -76,6 +79,7 @@ class TidyBehaviour:
         self.dofs = [s for j in joints for s in j.dofs()]
         self.monitor = OpenMonitor([s.dof for s in self.dofs], **(monitor or {}))
         self._pushers: dict[str, Any] = {}
+        self._building = threading.Lock()
         self.backend = backend
         self.robot: dict[km.Symbol, float] = {}
         self.tracked: dict[str, float] = {}
@@ -95,6 +99,8 @@ class TidyBehaviour:
         self._states = session.declare_subscriber(self.keys.joint_states, self._on_state)
         self._thread = threading.Thread(target=self._loop, daemon=True, name="tidy")
         self._thread.start()
+        if prepare:
+            threading.Thread(target=self.prepare, daemon=True, name="tidy-prepare").start()
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_state(self, sample: Any) -> None:
@@ -186,29 +192,33 @@ class TidyBehaviour:
         self.target = None
 
     def _pusher(self, dof: str) -> Any:
-        found = self._pushers.get(dof)
-        if found is None:
-            from ..motion import PushingController
+        with self._building:
+            return self._pushers.get(dof) or self._build(dof)
 
-            s = self.setup
-            found = self._pushers[dof] = PushingController(
-                self.model,
-                self.scene,
-                robot=s.prefix,
-                contact_link=f"{s.prefix}/links/{s.contact_link}",
-                target=km.Position(dof),
-                base=s.base,
-                camera=f"{s.prefix}/links/{s.camera}",
-                camera_axis=s.camera_axis,
-                backend=self.backend,
-                dt=0.02,
-            )
+    def _build(self, dof: str) -> Any:
+        from ..motion import PushingController
+
+        s = self.setup
+        found = self._pushers[dof] = PushingController(
+            self.model,
+            self.scene,
+            robot=s.prefix,
+            contact_link=f"{s.prefix}/links/{s.contact_link}",
+            target=km.Position(dof),
+            base=s.base,
+            camera=f"{s.prefix}/links/{s.camera}",
+            camera_axis=s.camera_axis,
+            backend=self.backend,
+            dt=0.02,
+        )
         return found
 
     def prepare(self, dofs: list[str] | None = None) -> None:
         """Build the pushing controllers now (each compiles its QP once) instead of at the
         first trigger."""
         for dof in dofs if dofs is not None else [s.dof for s in self.dofs]:
+            if self._stop.is_set():
+                return
             try:
                 self._pusher(dof)
             except KineverseError as exc:

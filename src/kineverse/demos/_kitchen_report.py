@@ -97,7 +97,8 @@ def plot(
 
     stamps, names, truth = _truth(rec)
     column = {n: i for i, n in enumerate(names)}
-    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True,
+                             gridspec_kw={"height_ratios": [1.4, 1, 1]})  # fmt: skip
     ax = axes[0]
     est_t = np.array([t for t, _, _ in rec.estimates])
     for k, part in enumerate(dict.fromkeys(o.part for o in openings)):
@@ -117,7 +118,7 @@ def plot(
         f"opened {report['opened']}, closed {report['closed']}, false triggers "
         f"{report['false_triggers']} (▲ trigger, ● closed)"
     )
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=6, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.08))
     series = np.array(report["error_series"]) if report["error_series"] else np.zeros((0, 3))
     axes[1].plot(series[:, 0], series[:, 1], lw=0.8, label="mean over DoF")
     axes[1].plot(series[:, 0], series[:, 2], lw=0.5, alpha=0.6, label="max over DoF")

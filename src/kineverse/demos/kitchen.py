@@ -5,6 +5,9 @@ with plots and rendered frames. ``kineverse demo kitchen --help``."""
 from __future__ import annotations
 
 import json
+import signal
+import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path as FilePath
@@ -62,6 +65,7 @@ def run(
     procs = Processes(out, endpoint, world)
     recording = Recording()
     session = None
+    previous = _exit_on_sigterm()
     try:
         journal = out / "journal.jsonl"
         journal.unlink(missing_ok=True)
@@ -95,6 +99,8 @@ def run(
         recording.close()
         if session is not None:
             session.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     report = metrics(recording, openings)
     summary = {k: v for k, v in report.items() if k != "error_series"}
     summary |= {"robot": robot, "alpha": noise, "duration_s": duration, "exit_codes": codes,
@@ -106,6 +112,14 @@ def run(
                 "animation": str(gif) if gif else None}  # fmt: skip
     (out / "report.json").write_text(json.dumps(summary, indent=1))
     return summary
+
+
+def _exit_on_sigterm() -> Any:
+    """SIGTERM ends the run through its ``finally`` (every process stopped); returns the
+    previous handler (None off the main thread, where signals cannot be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
 
 
 def _supervise(

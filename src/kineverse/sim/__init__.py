@@ -17,10 +17,6 @@ from ._messages import read_command as read_command
 from ._messages import read_observation as read_observation
 from ._messages import read_state as read_state
 from ._messages import state_message as state_message
-from ._mjcf import BaseDrive as BaseDrive
-from ._mjcf import MjcfScene as MjcfScene
-from ._mjcf import SimJoint as SimJoint
-from ._mjcf import SimulationError as SimulationError
 from ._mjcf import build_mjcf as build_mjcf
 from ._node import SimulatorNode as SimulatorNode
 from ._observe import PoseObserver as PoseObserver
@@ -28,5 +24,9 @@ from ._observe import noise_sigma as noise_sigma
 from ._physics import Simulation as Simulation
 from ._render import FrameRecorder as FrameRecorder
 from ._render import Renderer as Renderer
+from ._types import BaseDrive as BaseDrive
+from ._types import MjcfScene as MjcfScene
+from ._types import SimJoint as SimJoint
+from ._types import SimulationError as SimulationError
 
 __all__ = [name for name in dir() if not name.startswith("_")]

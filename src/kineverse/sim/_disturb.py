@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._mjcf import SimJoint, SimulationError
+from ._types import SimJoint, SimulationError
 
 __all__ = ["Opening", "parse_opening", "random_openings", "resolve_part"]
 

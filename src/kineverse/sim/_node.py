@@ -16,9 +16,9 @@ from ..model import Path, PathLike
 from ..network import PROTOCOL_VERSION, OperationsClient
 from ._disturb import Opening, random_openings
 from ._messages import SimKeys, observation_message, read_command, state_message
-from ._mjcf import SimulationError
 from ._observe import PoseObserver
 from ._physics import Simulation
+from ._types import SimulationError
 
 __all__ = ["SimulatorNode"]
 

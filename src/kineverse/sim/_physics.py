@@ -12,7 +12,8 @@ import numpy as np
 
 from ..model import Model, Path, PathLike
 from ._disturb import Opening, resolve_part
-from ._mjcf import BaseDrive, MjcfScene, SimJoint, SimulationError, build_mjcf
+from ._mjcf import build_mjcf
+from ._types import BaseDrive, MjcfScene, SimJoint, SimulationError
 
 __all__ = ["Simulation"]
 
