@@ -75,7 +75,7 @@ def main() -> int:
             record_interval=None,
             progress=False,
             track_options=("--method", "thesis") if thesis else (),
-            tidy_options=THESIS_RULES if thesis else (),
+            tidy_options=("--prepare", *(THESIS_RULES if thesis else ())),
         )
         row = {k: report[k] for k in KEYS}
         (peers if thesis else runs).append(row)

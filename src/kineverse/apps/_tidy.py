@@ -42,8 +42,8 @@ class TidyBehaviour:
     current target, else the idle controller's; Δt is the difference of the states' stamps.
     Events (open, trigger, closed, gave up, failed) and statistics go to ``…/tidy/status``;
     ``monitor`` holds :class:`OpenMonitor` options (thresholds, confidence, hold time).
-    With ``prepare`` a background thread builds every DoF's pushing controller from the
-    start, so a trigger does not wait for one to compile.
+    With ``prepare`` every DoF's pushing controller is built before the behaviour starts
+    (else at a DoF's first trigger, which then waits for its compilation).
     """
 
     def __init__(
@@ -57,7 +57,7 @@ class TidyBehaviour:
         push_timeout: float = 60.0,
         timeout: float = 10.0,
         backend: Any = "c",
-        prepare: bool = True,
+        prepare: bool = False,
     ) -> None:
         from ..geometry import CollisionScene
 
@@ -97,10 +97,10 @@ class TidyBehaviour:
         self._commands = session.declare_publisher(self.keys.commands(name))
         self._status = session.declare_publisher(f"{self.keys.root}/tidy/status")
         self._states = session.declare_subscriber(self.keys.joint_states, self._on_state)
+        if prepare:
+            self.prepare()
         self._thread = threading.Thread(target=self._loop, daemon=True, name="tidy")
         self._thread.start()
-        if prepare:
-            threading.Thread(target=self.prepare, daemon=True, name="tidy-prepare").start()
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_state(self, sample: Any) -> None:

@@ -258,7 +258,7 @@ def run_tidy(args: argparse.Namespace) -> int:
                    "confidence": args.confidence, "hold": args.hold}  # fmt: skip
         return TidyBehaviour(session, args.world, setup, object=args.object, monitor=monitor,
                              push_timeout=args.push_timeout, timeout=args.timeout,
-                             prepare=not args.no_prepare)  # fmt: skip
+                             prepare=args.prepare)  # fmt: skip
 
     session, node = _node(args, build)
     what = (
@@ -309,9 +309,9 @@ def _add_tidy(commands: Any) -> None:
     p.add_argument("--confidence", type=float, default=2.0, help="z of q − zσ (default: 2)")
     p.add_argument("--hold", type=float, default=0.3, help="s a decision must hold (0.3)")
     p.add_argument("--push-timeout", type=float, default=60.0, help="s per push (default: 60)")
-    p.add_argument("--no-prepare", action="store_true",
-                   help="build a DoF's pushing controller only when it is first pushed "
-                   "(default: all of them in the background from the start)")  # fmt: skip
+    p.add_argument("--prepare", action="store_true",
+                   help="build every DoF's pushing controller before starting (default: at "
+                   "a DoF's first trigger)")  # fmt: skip
     _connection(p)
     p.set_defaults(run=run_tidy, timeout=10.0)
 

@@ -49,7 +49,7 @@ def run(
     faults: Sequence[Fault] = (),
     record_interval: float | None = 0.5,
     progress: bool = True,
-    startup_timeout: float = 120.0,
+    startup_timeout: float = 600.0,
     track_options: Sequence[str] = (),
     tidy_options: Sequence[str] = (),
 ) -> dict[str, Any]:
