@@ -148,8 +148,10 @@ class TidyBehaviour:
         self._stamp = stamp
         with self._lock:
             tracked = dict(self.tracked)
-            self._choose(stamp, tracked)
+            triggered = self._choose(stamp, tracked)
             target = self.target
+        if triggered and target is not None:  # built outside the lock: it may compile
+            self._pusher(target).reset()
         start = time.perf_counter()
         if target is not None:
             state = dict(self.robot)
@@ -170,7 +172,8 @@ class TidyBehaviour:
         if self.commands % 50 == 0:
             self._status.put(json.dumps({"v": PROTOCOL_VERSION, **self.stats()}))
 
-    def _choose(self, stamp: float, tracked: dict[str, float]) -> None:
+    def _choose(self, stamp: float, tracked: dict[str, float]) -> bool:
+        """End the current push if it is over; pick the next target. True: a new one."""
         if self.target is not None:
             if not self.monitor.is_open(self.target):
                 self._finish("closed", self.target, stamp, tracked)
@@ -180,8 +183,9 @@ class TidyBehaviour:
             candidates = self.monitor.open()
             if candidates:
                 self.target, self._target_since = candidates[0], stamp
-                self._pusher(self.target).reset()
                 self._event("trigger", self.target, stamp, tracked.get(self.target, 0.0))
+                return True
+        return False
 
     def _finish(self, kind: str, dof: str, stamp: float, tracked: dict, why: str = "") -> None:
         self._event(kind, dof, stamp, tracked.get(dof, 0.0))
