@@ -80,7 +80,7 @@ class TrackerNode:
         self.names = [s.dof for s in self.tracker.symbols]
         self.updates = 0
         self.update_ms: list[float] = []
-        self._latest: tuple[float, dict[str, np.ndarray]] | None = None
+        self._latest: tuple[float, dict[Any, np.ndarray]] | None = None
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -124,7 +124,7 @@ class TrackerNode:
             spent = time.perf_counter() - start
             self._stop.wait(max(0.0, period - spent))
 
-    def update(self, stamp: float, poses: dict[str, np.ndarray]) -> dict[str, float]:
+    def update(self, stamp: float, poses: dict[Any, np.ndarray]) -> dict[str, float]:
         """One tracker update from observed poses; publishes and returns the estimate."""
         start = time.perf_counter()
         estimate = self.tracker.update(poses)
