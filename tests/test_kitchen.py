@@ -80,3 +80,10 @@ def test_the_kitchen_system_closes_a_drawer_through_process_faults(tmp_path):
     assert (tmp_path / "kitchen.png").stat().st_size > 0
     saved = json.loads((tmp_path / "report.json").read_text())
     assert saved["parts"][0]["closed"] and saved["parts"][0]["time_to_close_s"] > 0
+
+
+def test_the_command_line_knows_the_same_robots_as_the_scenario():
+    from kineverse.apps import ROBOTS
+    from kineverse.cli._kitchen import ROBOTS as CLI_ROBOTS
+
+    assert CLI_ROBOTS == ROBOTS

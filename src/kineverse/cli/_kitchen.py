@@ -7,6 +7,9 @@ import json
 import sys
 from typing import Any
 
+#: kineverse.apps.ROBOTS (not imported here: the parser must build without the extras)
+ROBOTS = ("pr2", "fetch", "fetch-omni")
+
 
 def run_demo_kitchen(args: argparse.Namespace) -> int:
     from ..demos import kitchen
@@ -76,8 +79,6 @@ PUSHABLE = (
 
 def add_demo(demos: Any) -> None:
     """Register ``kineverse demo kitchen``."""
-    from ..apps import ROBOTS
-
     p = demos.add_parser(
         "kitchen",
         help="thesis §4.2.4: server, simulator, tracker and tidy-up behaviour as processes",

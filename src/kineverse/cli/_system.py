@@ -11,7 +11,7 @@ import threading
 from typing import Any
 
 from ..errors import KineverseError
-from ._kitchen import add_demo
+from ._kitchen import ROBOTS, add_demo
 from ._network import _check_listening, _connection
 
 
@@ -290,8 +290,6 @@ def _add_track(commands: Any) -> None:
 
 
 def _add_tidy(commands: Any) -> None:
-    from ..apps import ROBOTS
-
     p = commands.add_parser(
         "tidy",
         help="the tidy-up behaviour: push open parts of an object closed",

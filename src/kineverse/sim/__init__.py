@@ -4,6 +4,10 @@ objects pushed for real), publishing joint states and noisy pose observations. N
 
 import os as _os
 
+from .._extras import require as _require
+
+_require("kineverse.sim", "sim", "mujoco", "trimesh", "zenoh")
+
 # MuJoCo picks its OpenGL backend when it is imported: offscreen EGL unless told otherwise.
 _os.environ.setdefault("MUJOCO_GL", "egl")
 
