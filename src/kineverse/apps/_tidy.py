@@ -77,6 +77,12 @@ class TidyBehaviour:
             raise
         joints = self.model.get(self.object).joints.values()
         self.dofs = [s for j in joints for s in j.dofs()]
+        self._range = {  # a tracked value outside the limits is noise: clipped into them
+            s.dof: (j.limits.lower, j.limits.upper)
+            for j in joints
+            for s in j.dofs()
+            if getattr(j, "limits", None) is not None
+        }
         self.monitor = OpenMonitor([s.dof for s in self.dofs], **(monitor or {}))
         self._pushers: dict[str, Any] = {}
         self._building = threading.Lock()
@@ -155,7 +161,10 @@ class TidyBehaviour:
         start = time.perf_counter()
         if target is not None:
             state = dict(self.robot)
-            state[km.Position(target)] = tracked.get(target, 0.0)
+            q, (lo, hi) = tracked.get(target, 0.0), self._range.get(target, (None, None))
+            if lo is not None or hi is not None:
+                q = float(np.clip(q, lo, hi))
+            state[km.Position(target)] = q
             try:
                 command = self._pusher(target).step(state, dt)
             except QPError as exc:

@@ -182,6 +182,10 @@ class _Builder:
         kind: Literal["hinge", "slide"] = "slide" if isinstance(joint, PrismaticJoint) else "hinge"
         lim = joint.limits
         lower, upper = lim.lower, lim.upper
+        if lower is not None and lim.soft_lower is not None:  # a safety controller's limits:
+            lower = max(lower, lim.soft_lower)  # the real robot keeps its joints inside them
+        if upper is not None and lim.soft_upper is not None:
+            upper = min(upper, lim.soft_upper)
         limited = lower is not None and upper is not None and not isinstance(joint, ContinuousJoint)
         attrs = {"name": joint.name, "type": kind, "axis": _fmt(joint.axis), "armature": "0.01"}
         if limited and lower is not None and upper is not None:
