@@ -292,7 +292,7 @@ def test_the_node_publishes_states_observations_and_takes_commands(served):
 
 def test_the_node_says_what_to_upload_when_the_robot_is_missing(served):
     with pytest.raises(SimulationError, match="upload"):
-        SimulatorNode(served, "simtest", robot="tiago", timeout=0.5)
+        SimulatorNode(served, "simtest", robot="tiago", timeout=1.0)
 
 
 def test_kineverse_sim_has_help(capsys):

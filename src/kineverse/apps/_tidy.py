@@ -64,7 +64,7 @@ class TidyBehaviour:
         self.keys = SimKeys(world)
         self.setup, self.object = setup, Path(object)
         self.push_timeout = push_timeout
-        self.mirror = OperationsClient(session, world, timeout=timeout)
+        self.mirror = OperationsClient(session, world, timeout=max(timeout, 10.0))
         try:
             _wait(self.mirror, [setup.prefix, str(object)], timeout)
             self.model = self.mirror.model

@@ -61,7 +61,7 @@ class TrackerNode:
             raise KineverseError("the rate must be positive and iterations at least 1")
         self.keys = SimKeys(world)
         self.object, self.rate = str(object), float(rate)
-        self.mirror = OperationsClient(session, world, timeout=timeout)
+        self.mirror = OperationsClient(session, world, timeout=max(timeout, 10.0))
         try:
             _wait(self.mirror, [self.object], timeout)
             model = self.mirror.model

@@ -33,7 +33,8 @@ class SimulatorNode:
     passive objects' true configuration on ``…/sim/truth`` at the same rate, and the
     noisy poses of their links in ``camera``'s view cone at ``observation_rate`` Hz on
     ``…/observations``. Takes velocity commands from ``…/commands/<robot>``. Runs
-    ``realtime_factor`` × real time (0: as fast as it can).
+    ``realtime_factor`` × real time (0: as fast as it can). ``timeout``: how long to
+    wait for the robot's model (the mirror's queries get at least 10 s).
     """
 
     def __init__(
@@ -65,7 +66,7 @@ class SimulatorNode:
         self.robot = Path(robot)
         self.rate, self.observation_rate = float(rate), float(observation_rate)
         self.realtime_factor = float(realtime_factor)
-        self.mirror = OperationsClient(session, world, timeout=timeout)
+        self.mirror = OperationsClient(session, world, timeout=max(timeout, 10.0))
         try:
             self._wait_for(self.robot, objects, timeout)
             only = None if objects is None else [Path(o) for o in objects]
