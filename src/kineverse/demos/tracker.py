@@ -242,13 +242,14 @@ def _plot(path: FilePath, results: list, summary: dict[str, Any], kitchen: bool)
         ax.legend(fontsize=8)
     dofs = [d for d, _, _ in results]
     iters = [np.mean([lv.iterations for lv in per]) for _, _, per in results]
-    times = [np.mean([t for lv in per for t in lv.iteration_s]) * 1e3 for _, _, per in results]
+    # medians: on a shared machine the means follow the load (the tables keep the means)
+    times = [np.median([t for lv in per for t in lv.iteration_s]) * 1e3 for _, _, per in results]
     axes[1, 0].plot(dofs, iters, "o-")
     axes[1, 0].set_xlabel("DoF")
     axes[1, 0].set_ylabel("mean iterations (all noise levels)")
     axes[1, 1].plot(dofs, times, "o-")
     axes[1, 1].set_xlabel("DoF")
-    axes[1, 1].set_ylabel("mean iteration duration [ms]")
+    axes[1, 1].set_ylabel("median iteration duration [ms]")
     for ax in axes[1]:
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"Fig. 4.20 — configuration tracker, method `{summary['method']}`")
