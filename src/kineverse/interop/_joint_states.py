@@ -47,6 +47,7 @@ def _symbol(name: str, by_short: dict[str, km.Symbol]) -> Any:
     try:
         if "__" in name:
             return km.symbol_from_name(name)
-        return by_short.get(name) or km.Position(name)
+        found = by_short.get(name)  # (a symbol has no truth value: no `or` here)
+        return found if found is not None else km.Position(name)
     except SymbolError:
         return None

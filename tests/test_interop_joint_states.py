@@ -1,0 +1,21 @@
+"""Joint-state messages read by the viewer and the recorder: short names, paths, symbols."""
+
+import json
+
+import kineverse.math as km
+from kineverse.interop._joint_states import read_joint_state
+
+
+def test_short_joint_names_paths_and_symbol_names_are_read():
+    torso = km.Position("pr2/joints/torso_lift_joint")
+    other = km.Position("pr2/joints/head_pan_joint")
+    payload = json.dumps(
+        {
+            "v": 2,
+            "name": ["torso_lift_joint", "pr2/joints/head_pan_joint", "x__velocity", "nope/"],
+            "position": [0.2, 0.5, 1.0, 3.0],
+        }
+    ).encode()
+    values = read_joint_state(payload, [torso, other])
+    assert values[torso] == 0.2 and values[other] == 0.5
+    assert values[km.Velocity("x")] == 1.0
