@@ -6,6 +6,16 @@ moving body moved (every joint of robot and kitchen at a new random value), afte
 robot moved (``_robot_moved``: furniture pairs keep their relative pose and reuse their last
 exact result) and with nothing moved (``_unchanged``). Medians.
 
+"Relevant" pairs (``relevant_*``): the same queries honouring the default collision rules
+plus the PR2's generated rules (``collision_rules(model, "pr2", samples=1000)``), in a
+scene whose kitchen meshes are convex decompositions where their measured error allows
+(``mesh_modes={"kitchen": "auto"}``, p99 ≤ 2 mm, else BVH); the peer is coal's own
+distance calls for the same object pairs. ``decomposition_error_mm``: |d_parts − d_mesh|
+over the query points of every kitchen mesh decomposed by "auto" (pooled);
+``avoidance_iteration_us``: one cycle of the PR2 reaching into the open drawer with
+collision-avoidance rows (poses, rows, QP solve; ``kineverse.demos.drawer_reach``).
+The first run decomposes the kitchen (minutes; cached on disk afterwards).
+
 Run: ``python bench/geometry_bench.py [--json]``
 """
 
@@ -26,8 +36,9 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import kineverse.math as km
 from _timing import median_time
 from fk_bench import ROBOTS
-from kineverse.geometry import CollisionScene
-from kineverse.kinematics import load_urdf
+from kineverse.demos import drawer_reach
+from kineverse.geometry import CollisionScene, MeshCache, collision_rules
+from kineverse.kinematics import Mesh, SetCollisionRules, load_urdf
 from kineverse.model import Model, Set
 
 
@@ -35,6 +46,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print only the JSON object")
     parser.add_argument("--repeat", type=int, default=20)
+    parser.add_argument(
+        "--decomposed",
+        action="store_true",
+        help="also the relevant pairs with the kitchen decomposed ('auto'; decomposes every "
+        "kitchen mesh not yet cached: many minutes the first time)",
+    )
     args = parser.parse_args()
 
     model = Model()
@@ -100,6 +117,7 @@ def main() -> None:
     coal_only = statistics.median(coal_loop(s) for s in states) * 1e3
     # ... and for the pairs with a robot body (what moves when only the robot moves)
     coal_robot = statistics.median(coal_loop(s, True) for s in states) * 1e3
+    relevant = relevant_figures(model, states, robot, args.decomposed)
     report = {
         "bodies": len(scene.bodies),
         "build_s": build,
@@ -114,8 +132,112 @@ def main() -> None:
         "pairs_within_0_3m_robot_self_ms": robot_self,
         "pairs_found": len(scene.pairs_within(0.3)),
         "symbols": len(scene.symbols),
+        **relevant,
     }
     print(json.dumps(report) if args.json else json.dumps(report, indent=2))
+
+
+def relevant_figures(model: Model, states: np.ndarray, robot: np.ndarray, decomposed: bool) -> dict:
+    """The relevant-pairs, decomposition and avoidance figures (see the module doc)."""
+    start = time.perf_counter()
+    rules = collision_rules(model, "pr2", samples=1000)
+    rules_s = time.perf_counter() - start
+    model.append("collision rules pr2", SetCollisionRules("pr2", rules))
+    out = {"collision_rules_s": rules_s, "collision_rules_disabled": rules.counts()}
+    cache = MeshCache()
+    out.update(relevant_timings(CollisionScene(model, cache=cache), states, robot, ""))
+    if decomposed:
+        scene = CollisionScene(model, mesh_modes={"kitchen": "auto"}, cache=cache)
+        out.update(relevant_timings(scene, states, robot, "_decomposed"))
+    meshes = {
+        (shape.geometry.filename, shape.geometry.scale)
+        for body, link in model.get("kitchen").links.items()
+        for shape in link.collisions
+        if isinstance(shape.geometry, Mesh)
+    }
+    errors, decomposed_count, measured = [], 0, 0
+    for filename, scale in sorted(meshes):
+        mesh = Mesh(filename, scale=scale)
+        if not decomposed and not cached(mesh):
+            continue  # not decomposed yet: only with --decomposed
+        measured += 1
+        if cache.chosen_mode(mesh, "auto") == "decomposition":
+            decomposed_count += 1
+            errors.append(cache.decomposition(mesh).errors)
+    error_mm = np.abs(np.concatenate(errors)) * 1e3 if errors else np.zeros(1)
+    out["decomposition_error_mm"] = {
+        "p50": float(np.percentile(error_mm, 50)),
+        "p99": float(np.percentile(error_mm, 99)),
+        "max": float(error_mm.max()),
+    }
+    out["decomposed_meshes"] = (
+        f"{decomposed_count} of {measured} measured (of {len(meshes)} kitchen meshes)"
+    )
+    reach_model, reach_scene, reach_state = drawer_reach.world()
+    run_ = drawer_reach.reach(reach_model, reach_scene, reach_state, iterations=200)
+    out["avoidance_iteration_us"] = float(np.median(run_["cycle_us"]))
+    out["avoidance_min_distance_mm"] = float(min(run_["min_distance"]) * 1e3)
+    return out
+
+
+def cached(mesh: Mesh) -> bool:
+    from kineverse.geometry._decompose import _cache_file
+    from kineverse.geometry._meshes import _load
+
+    vertices, faces = _load(mesh.filename)
+    return _cache_file(vertices * np.asarray(mesh.scale), faces).exists()
+
+
+def relevant_timings(
+    scene: CollisionScene, states: np.ndarray, robot: np.ndarray, suffix: str
+) -> dict:
+    """Relevant pairs < 0.3 m after everything / the robot moved, and coal's own calls
+    for the same object pairs after everything moved."""
+    moved = []
+    for state in states:
+        scene.update(state)
+        moved.append(median_time(lambda: scene.pairs_within(0.3), 1))
+    robot_moved = []
+    for state in states[1:]:
+        scene.update(np.where(robot, state, states[0]))
+        robot_moved.append(median_time(lambda: scene.pairs_within(0.3), 1))
+    floor = []
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+    request.enable_signed_distance = True
+    for state in states:
+        scene.update(state)
+        pairs = object_pairs(scene, 0.3)
+
+        def run(pairs=pairs) -> None:
+            for oa, ob in pairs:
+                result.clear()
+                coal.distance(oa, ob, request, result)
+
+        floor.append(median_time(run, 1))
+    return {
+        f"relevant_pairs_within_0_3m{suffix}_ms": statistics.median(moved) * 1e3,
+        f"relevant_pairs_within_0_3m_robot_moved{suffix}_ms": statistics.median(robot_moved) * 1e3,
+        f"relevant_pairs{suffix}": len(scene.pairs_within(0.3)),
+        f"coal_floor_relevant{suffix}_ms": statistics.median(floor) * 1e3,
+        f"relevant_object_pairs{suffix}": len(object_pairs(scene, 0.3)),
+    }
+
+
+def object_pairs(scene: CollisionScene, distance: float) -> list[tuple[object, object]]:
+    """The coal object pairs a relevant query asks: of the candidate body pairs, the
+    objects (convex parts) whose world boxes are closer than ``distance``."""
+    out = []
+    for a, b in scene.candidates(distance):
+        for oa in scene.objects(a):
+            for ob in scene.objects(b):
+                ba, bb = oa.getAABB(), ob.getAABB()
+                gap = np.maximum(
+                    np.asarray(ba.min_) - np.asarray(bb.max_),
+                    np.asarray(bb.min_) - np.asarray(ba.max_),
+                ).max()
+                if gap < distance or len(scene.objects(a)) * len(scene.objects(b)) == 1:
+                    out.append((oa, ob))
+    return out
 
 
 if __name__ == "__main__":

@@ -31,6 +31,10 @@ class _Index:
     where: dict[Path, int]
     skip: np.ndarray
     rules: np.ndarray
+    owner: np.ndarray  # body index of each object
+    T_shape: np.ndarray  # (objects, 4, 4): T_body_shape
+    centre: np.ndarray  # (objects, 3): local AABB centre, in the shape's frame
+    half: np.ndarray  # (objects, 3): local AABB half extents
 
     @property
     def paths(self) -> list[Path]:
@@ -82,7 +86,20 @@ class SceneQueries:
                 del self.errors[key]
             self.errors.update(mask.errors)
             layout = Layout(paths, objects, starts, counts)
-            self._layout = _Index(layout, where, skip, mask.skip)
+            shapes = [(o, t) for p in paths for o, t in self._bodies[p].objects]
+            boxes = [o.collisionGeometry().aabb_local for o, _ in shapes]
+            lo = np.array([b.min_ for b in boxes]).reshape(-1, 3)
+            hi = np.array([b.max_ for b in boxes]).reshape(-1, 3)
+            self._layout = _Index(
+                layout,
+                where,
+                skip,
+                mask.skip,
+                np.repeat(np.arange(len(paths)), counts),
+                np.array([t for _, t in shapes], dtype=float).reshape(-1, 4, 4),
+                (lo + hi) / 2,
+                (hi - lo) / 2,
+            )
         return self._layout
 
     def rules_skip(self, a: PathLike, b: PathLike) -> bool:
@@ -95,8 +112,17 @@ class SceneQueries:
         return bool(index.rules[i, j])
 
     def _aabbs(self) -> tuple[np.ndarray, np.ndarray]:
-        boxes = [o.getAABB() for o in self._index().layout.objects]
-        return np.array([bx.min_ for bx in boxes]), np.array([bx.max_ for bx in boxes])
+        """World AABBs of every object, from the poses in numpy (the local box rotated:
+        centre R c + t, half extents |R| h; a superset of coal's own box)."""
+        index = self._index()
+        if not len(index.owner):
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        T_body = np.stack(self._poses())[index.owner]
+        R = np.einsum("kij,kjl->kil", T_body[:, :3, :3], index.T_shape[:, :3, :3])
+        t = np.einsum("kij,kj->ki", T_body[:, :3, :3], index.T_shape[:, :3, 3]) + T_body[:, :3, 3]
+        centre = np.einsum("kij,kj->ki", R, index.centre) + t
+        half = np.einsum("kij,kj->ki", np.abs(R), index.half)
+        return centre - half, centre + half
 
     def _near(
         self, distance: float, ignore_rules: bool = False
