@@ -283,3 +283,22 @@ def test_every_urdf_of_example_robot_data_still_loads():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             load_urdf(Model(), path, prefix="r")
+
+
+def test_the_urdf_benchmark_runs_on_small_settings():
+    """bench/urdf_bench.py on small trees (the figures are not asserted: timing)."""
+    import json
+    import pathlib
+    import subprocess
+    import sys
+
+    bench = pathlib.Path(__file__).resolve().parents[1] / "bench" / "urdf_bench.py"
+    out = subprocess.run(
+        [sys.executable, str(bench), "--json", "--sizes", "20", "40"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    result = json.loads(out)
+    assert set(result["links"]) == {"20", "40"} and "exponent" in result
+    assert set(result["links"]["40"]) == {"bytes", "kineverse", "pinocchio_s", "elementtree_s"}
