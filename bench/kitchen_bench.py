@@ -57,7 +57,7 @@ def main() -> int:
     args = parser.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="kitchen-bench-"))
     scenario = openings(args.interval)
-    duration = scenario[-1].t + args.interval
+    duration = scenario[-1].t + 1.5 * args.interval  # the last opening gets time too
     runs, peers = [], []
     plan = [(r, a, False) for r in args.robots for a in args.alphas]
     if args.peer:

@@ -30,7 +30,9 @@ def test_noise_within_the_trackers_uncertainty_never_opens_a_part():
 
 
 def test_an_opened_part_opens_after_the_hold_time_and_closes_below_the_threshold():
-    monitor = OpenMonitor(["a"], open_above=0.05, closed_below=0.02, confidence=2.0, hold=0.3)
+    monitor = OpenMonitor(
+        ["a"], open_above=0.05, closed_below=0.02, confidence=2.0, hold=0.3, smoothing=0
+    )
     assert monitor.update(0.0, {"a": 0.3}, {"a": 0.01}) == []
     assert monitor.update(0.2, {"a": 0.3}, {"a": 0.01}) == []
     assert monitor.update(0.31, {"a": 0.3}, {"a": 0.01}) == ["a"] and monitor.is_open("a")
@@ -41,6 +43,20 @@ def test_an_opened_part_opens_after_the_hold_time_and_closes_below_the_threshold
     # an uncertain estimate does not open a part, however large it is
     assert monitor.update(4.0, {"a": 0.3}, {"a": 1e6}) == []
     assert monitor.update(5.0, {"a": 0.3}, {"a": 1e6}) == []
+
+
+def test_one_low_estimate_among_noisy_ones_does_not_end_a_push():
+    monitor = OpenMonitor(["a"], closed_below=0.01, hold=0.3, smoothing=0.5)
+    monitor.update(0.0, {"a": 0.3})
+    monitor.update(0.4, {"a": 0.3})
+    assert monitor.is_open("a")
+    rng = np.random.default_rng(1)
+    for k in range(300):  # 10 s at 30 Hz: the part at 0.03, estimates ±0.02, some below 0.01
+        monitor.update(1.0 + k / 30, {"a": 0.03 + rng.normal(0.0, 0.02)})
+    assert monitor.is_open("a")
+    for k in range(60):  # really closed: the average goes below 0.01 and the push ends
+        monitor.update(12.0 + k / 30, {"a": 0.0 + rng.normal(0.0, 0.01)})
+    assert not monitor.is_open("a")
 
 
 def test_faults_parse_and_fail_with_typed_errors():

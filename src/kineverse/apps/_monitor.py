@@ -3,6 +3,7 @@ uncertainty and hysteresis in value and time, so noise alone never triggers a pu
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
@@ -12,9 +13,11 @@ __all__ = ["OpenMonitor"]
 @dataclass
 class OpenMonitor:
     """A DoF is *open* once q − z·σ > ``open_above`` has held for ``hold`` s (σ the
-    tracker's standard deviation, z = ``confidence``), and *closed* again once
-    q < ``closed_below`` has held for ``hold`` s (the thesis' closed test, q < 0.02).
-    Between the two thresholds a DoF keeps its state (hysteresis).
+    tracker's standard deviation, z = ``confidence``), and *closed* again once q̄ <
+    ``closed_below`` has held for ``hold`` s, q̄ being q averaged exponentially over
+    ``smoothing`` s (a single noisy estimate below the threshold ends no push; the
+    threshold is below the thesis' closed test, q < 0.02, so a push ends with the part
+    really closed). Between the two thresholds a DoF keeps its state (hysteresis).
 
     ``update(stamp, values, sd)`` takes one tracked configuration; ``open()`` lists the
     open DoF in the order they were given at construction.
@@ -22,9 +25,10 @@ class OpenMonitor:
 
     dofs: Iterable[str]
     open_above: float = 0.05
-    closed_below: float = 0.02
+    closed_below: float = 0.01
     confidence: float = 2.0
     hold: float = 0.3
+    smoothing: float = 0.5
     _order: list[str] = field(init=False)
     _state: dict[str, bool] = field(init=False)
     _since: dict[str, float | None] = field(init=False)
@@ -33,6 +37,7 @@ class OpenMonitor:
         self._order = list(self.dofs)
         self._state = dict.fromkeys(self._order, False)
         self._since = dict.fromkeys(self._order, None)
+        self._mean: dict[str, tuple[float, float]] = {}  # dof: (stamp, q̄)
 
     def update(
         self, stamp: float, values: Mapping[str, float], sd: Mapping[str, float] | None = None
@@ -43,7 +48,15 @@ class OpenMonitor:
             if dof not in self._state:
                 continue
             s = self.confidence * (sd or {}).get(dof, 0.0)
-            flip = (q < self.closed_below) if self._state[dof] else (q - s > self.open_above)
+            last = self._mean.get(dof)
+            if last is None or self.smoothing <= 0:
+                mean = q
+            else:
+                mean = last[1] + -math.expm1(-max(stamp - last[0], 0.0) / self.smoothing) * (
+                    q - last[1]
+                )
+            self._mean[dof] = (stamp, mean)
+            flip = (mean < self.closed_below) if self._state[dof] else (q - s > self.open_above)
             if not flip:
                 self._since[dof] = None
                 continue
