@@ -135,6 +135,8 @@ def test_default_rules_skip_rigid_pairs_and_the_static_environment(model):
     kept = scene.closest_to("pr2/links/r_gripper_palm_link", 0.3)
     assert pair_set(kept) <= pair_set(near)
     assert set(scene.candidates(0.3)) <= set(scene.candidates(0.3, ignore_rules=True))
+    palm = "pr2/links/r_gripper_palm_link"
+    assert pair_set(scene.pairs_within(0.3, bodies=[palm])) == {p for p in found if palm in p}
 
 
 def test_a_stored_environment_flag_overrides_the_guess(model):

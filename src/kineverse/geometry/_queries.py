@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -179,12 +179,18 @@ class SceneQueries:
         return self._queries.query(index.layout, self._poses(), ii, others, within, aabbs)
 
     def pairs_within(
-        self, distance: float, *, between: Between = None, ignore_rules: bool = False
+        self,
+        distance: float,
+        *,
+        between: Between = None,
+        ignore_rules: bool = False,
+        bodies: Iterable[PathLike] | None = None,
     ) -> list[ClosestPoints]:
         """All body pairs closer than ``distance``, nearest first.
 
         ``between=(prefix_a, prefix_b)`` keeps only pairs with one body below each prefix
-        (``("pr2", "kitchen")``: robot–environment; ``("pr2", "pr2")``: self-distances).
+        (``("pr2", "kitchen")``: robot–environment; ``("pr2", "pr2")``: self-distances);
+        ``bodies`` only pairs with at least one of these bodies (e.g. an arm's links).
         Pairs the collision rules skip are left out unless ``ignore_rules``.
         Candidates come from an axis-aligned box test over coal's world AABBs (vectorised;
         the Python bindings of coal 3 expose no usable broadphase callback), then every
@@ -193,11 +199,15 @@ class SceneQueries:
         change since their last query (e.g. furniture while only the robot moves), which
         reuse it.
         """
-        ii, jj, aabbs = self._candidates(distance, between, ignore_rules)
+        ii, jj, aabbs = self._candidates(distance, between, ignore_rules, bodies)
         return self._queries.query(self._index().layout, self._poses(), ii, jj, distance, aabbs)
 
     def _candidates(
-        self, distance: float, between: Between, ignore_rules: bool
+        self,
+        distance: float,
+        between: Between,
+        ignore_rules: bool,
+        bodies: Iterable[PathLike] | None = None,
     ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
         index = self._index()
         if len(index.paths) < 2:
@@ -206,6 +216,10 @@ class SceneQueries:
         if between is not None:
             ga, gb = (np.array([Path(g).is_prefix_of(p) for p in index.paths]) for g in between)
             near &= (ga[:, None] & gb[None, :]) | (gb[:, None] & ga[None, :])
+        if bodies is not None:
+            chosen = np.zeros(len(index.paths), dtype=bool)
+            chosen[[index.where[Path(b)] for b in bodies if Path(b) in index.where]] = True
+            near &= chosen[:, None] | chosen[None, :]
         ii, jj = np.nonzero(np.triu(near, k=1))
         return ii, jj, aabbs
 

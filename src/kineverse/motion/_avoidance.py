@@ -146,7 +146,10 @@ class CollisionAvoidance:
         g (one per controlled velocity) and the lower bound ξ·(d_min − d)/Δt (capped at
         ``max_speed``); rows without a pair are inactive (g = 0, lower = −∞)."""
         found = self.scene.pairs_within(
-            self.query_distance, between=self._between, ignore_rules=self.ignore_rules
+            self.query_distance,
+            between=self._between,
+            ignore_rules=self.ignore_rules,
+            bodies=self.bodies,
         )
         pairs = [cp for cp in found if self._relevant(cp)][: self.max_rows]
         self.pairs = pairs
