@@ -16,7 +16,7 @@ from ..model import Model, Path, unescape_part
 from ._assets import AssetCache
 from ._panel import Panel
 from ._scene import BodyNodes
-from ._viewer import start_server
+from ._viewer import server_url, start_server
 
 __all__ = ["ReplayViewer"]
 
@@ -87,7 +87,7 @@ class ReplayViewer:
 
     @property
     def url(self) -> str:
-        return f"http://127.0.0.1:{self.server.get_port()}"
+        return server_url(self.server)
 
     def show(self, t: float) -> None:
         """Show the recording at ``t`` seconds after its start."""

@@ -8,8 +8,6 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-import numpy as np
-
 from .. import math as km
 from ..errors import KineverseError
 from ..kinematics import FramePoses
@@ -18,7 +16,7 @@ from ._assets import AssetCache
 from ._panel import Panel
 from ._scene import BodyNodes
 
-__all__ = ["Viewer", "start_server"]
+__all__ = ["Viewer", "server_url", "start_server"]
 
 
 def start_server(host: str, port: int, *, shadows: bool = False) -> Any:
@@ -45,6 +43,12 @@ def start_server(host: str, port: int, *, shadows: bool = False) -> Any:
         section_color=(205, 205, 205),
     )
     return server
+
+
+def server_url(server: Any) -> str:
+    """The address to open in a browser (127.0.0.1 when serving on every interface)."""
+    host = server.get_host()
+    return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{server.get_port()}"
 
 
 class Viewer:
@@ -98,8 +102,7 @@ class Viewer:
 
     @property
     def url(self) -> str:
-        host = self.server.get_host()
-        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"
+        return server_url(self.server)
 
     @property
     def version(self) -> int:
@@ -170,9 +173,7 @@ class Viewer:
             self.panel.set_paths(self.model)
             self.poses = poses
             self.rebuilds += 1
-            for node in self.nodes.nodes.values():
-                node.pose = np.full((4, 4), np.nan)  # resend every pose
-            self._values_dirty = True
+            self._values_dirty = True  # new frames get their poses; moved ones are resent
 
     def _status(self) -> None:
         n_dofs = len(self.poses.symbols) if self.poses else 0
