@@ -150,6 +150,8 @@ class ModelServer:
         except Exception as exc:  # typed errors, and never let a request take the server down
             text = _error(exc)
         query.reply(query.key_expr, text)
+        query.drop()  # finalize now: a logged traceback may keep the object (and the
+        # client's get, waiting for the end of the replies) alive
 
     def _change(self, doc: dict[str, Any], rid: str | None) -> str:
         changes = decode_changes(doc, self.registry, max_changes=self.limits.batch_changes)
@@ -286,6 +288,7 @@ class ModelServer:
                 texts = [_error(exc)]
             for text in texts:
                 query.reply(query.key_expr, text)
+            query.drop()
 
         return handle
 
