@@ -21,8 +21,8 @@ import xml.etree.ElementTree as ET
 
 import pinocchio as pin
 
-from kineverse.kinematics import parse_urdf, urdf_operations
-from kineverse.model import Model, Path
+from kineverse.kinematics import load_urdf, parse_urdf
+from kineverse.model import Model
 
 
 def synthetic_urdf(links: int, branching: int = 3) -> str:
@@ -49,13 +49,13 @@ def timed(fn) -> tuple[float, object]:
 
 
 def kineverse_load(text: str) -> dict[str, float]:
-    parse_s, robot = timed(lambda: parse_urdf(text))
-    model = Model()
-    build_s, _ = timed(lambda: model.change(urdf_operations(robot, Path("tree"))))
+    """``load_urdf`` (parse + the batch into a model), and ``parse_urdf`` alone."""
+    parse_s, _ = timed(lambda: parse_urdf(text))
+    total_s, _ = timed(lambda: load_urdf(Model(), text, prefix="tree"))
     return {
         "parse_s": round(parse_s, 3),
-        "build_s": round(build_s, 3),
-        "total_s": round(parse_s + build_s, 3),
+        "build_s": round(total_s - parse_s, 3),
+        "total_s": round(total_s, 3),
     }
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import GeometryError, KineverseError, UrdfError
 from ..model import Append, Change, Create, Model, Path, escape_part
+from ..model._codec import gc_paused
 from ._connect import Connect
 from ._joints import (
     ContinuousJoint,
@@ -501,5 +502,6 @@ def load_urdf(
         raise UrdfError(
             f"robot name {robot.name!r} is not a valid model path; pass prefix=", element="robot"
         ) from exc
-    model.change(urdf_operations(robot, path))
+    with gc_paused():  # thousands of small acyclic objects: collections would cost ~25%
+        model.change(urdf_operations(robot, path))
     return path

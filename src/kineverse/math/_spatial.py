@@ -108,17 +108,28 @@ def axis_angle(axis: Sequence[Any] | Any, angle: Any) -> Any:
     )
 
 
+_AXIS_MATRICES: dict[tuple[float, ...], tuple[Any, Any, Any]] = {}
+
+
 def _numeric_axis_rotation(a: np.ndarray, angle: Any) -> Any:
     """Rodrigues' formula for a numeric unit axis and a symbolic angle: a handful of
-    CasADi calls instead of one per element (URDF loading builds one per joint)."""
-    outer = np.zeros((4, 4))
-    outer[:3, :3] = np.outer(a, a)
-    outer[3, 3] = 1.0
-    rest = np.zeros((4, 4))
-    rest[:3, :3] = np.eye(3) - np.outer(a, a)
-    skew = np.zeros((4, 4))
-    skew[:3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
-    return as_expr(outer) + as_expr(rest) * cos(angle) + as_expr(skew) * sin(angle)
+    CasADi calls instead of one per element (URDF loading builds one per joint); the three
+    constant matrices are made once per axis."""
+    key = tuple(float(v) for v in a)
+    found = _AXIS_MATRICES.get(key)
+    if found is None:
+        outer = np.zeros((4, 4))
+        outer[:3, :3] = np.outer(a, a)
+        outer[3, 3] = 1.0
+        rest = np.zeros((4, 4))
+        rest[:3, :3] = np.eye(3) - np.outer(a, a)
+        skew = np.zeros((4, 4))
+        skew[:3, :3] = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
+        found = (as_expr(outer), as_expr(rest), as_expr(skew))
+        if len(_AXIS_MATRICES) < 4096:  # URDFs use few distinct axes
+            _AXIS_MATRICES[key] = found
+    outer_e, rest_e, skew_e = found
+    return outer_e + rest_e * cos(angle) + skew_e * sin(angle)
 
 
 def rotation_vector(rx: Any, ry: Any, rz: Any) -> Any:
