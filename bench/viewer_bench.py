@@ -35,10 +35,13 @@ from robots import URDFS
 
 WATCH = """() => {
   window.__kv = [];
+  let found = null;
   const seen = () => {
-    const all = [...document.querySelectorAll('p, div')].filter(
-      e => e.children.length < 4 && e.textContent.includes('· update'));
-    return all.length ? all[all.length - 1] : null;
+    if (found && found.isConnected) return found;
+    const all = [...document.querySelectorAll('p')].filter(
+      e => e.textContent.includes('· update'));
+    found = all.length ? all[all.length - 1] : null;
+    return found;
   };
   const record = () => {
     const el = seen();

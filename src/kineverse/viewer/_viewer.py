@@ -18,6 +18,9 @@ from ._scene import BodyNodes
 
 __all__ = ["Viewer", "server_url", "start_server"]
 
+#: Seconds between slider updates while values stream in (the view itself follows every one).
+SLIDER_PERIOD = 0.2
+
 
 def start_server(host: str, port: int, *, shadows: bool = False) -> Any:
     """A viser server on ``host:port`` (its own bundled client; nothing from the internet),
@@ -96,6 +99,8 @@ class Viewer:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._camera_set = False
+        self._sliders_shown = 0.0
+        self._sliders_stale = False
         self._handle = model.on_path(self.root, self._mark_model)
         self._thread = threading.Thread(target=self._loop, daemon=True, name="kineverse-viewer")
         self._thread.start()
@@ -154,13 +159,23 @@ class Viewer:
         with self._lock:
             dirty, self._values_dirty = self._values_dirty, False
             values = dict(self.values)
-        if dirty and self.poses is not None:
-            poses = self.poses(values)
+        if self.poses is None:
+            return
+        now = time.monotonic()
+        sliders_due = now - self._sliders_shown >= SLIDER_PERIOD
+        if dirty or (self._sliders_stale and sliders_due):
+            poses = self.poses(values) if dirty else {}
             with self.server.atomic():
                 self.nodes.set_poses(poses)
-                self.panel.show_values({s: values[s] for s in self.poses.symbols if s in values})
-                self.updates += 1
-                self._status()
+                # sliders follow at a few Hz: each one moved is a widget to redraw
+                self._sliders_stale = dirty or self._sliders_stale
+                if sliders_due:
+                    shown = {s: values[s] for s in self.poses.symbols if s in values}
+                    self.panel.show_values(shown)
+                    self._sliders_shown, self._sliders_stale = now, False
+                if dirty:
+                    self.updates += 1
+                    self._status()
             if not self._camera_set and self.nodes.nodes:
                 self._camera_set = self.nodes.frame_camera()
 
