@@ -111,6 +111,9 @@ class Ros2Bridge:
         self._naming: Naming | None = None
         self._moving: tuple[list[tuple[str, str]], Any, tuple[km.Symbol, ...]] = ([], None, ())
         self._warned: set[str] = set()
+        self._stop = threading.Event()
+        self._stream: Any = None  # set below; ROS joint states before it are not forwarded
+        self._stream_lock = threading.Lock()
         self.transport = t = self._open_transport(
             rmw, domain_id, dds_config, ros_session, node_name
         )
@@ -127,7 +130,6 @@ class Ros2Bridge:
         self.mirror.model.on_path(self.root, self._mark)
         self._stream = session.declare_publisher(self.keys.joint_states)
         self._stream_in = session.declare_subscriber(self.keys.joint_states, self._on_stream)
-        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True, name="ros2-bridge")
         self._thread.start()
 
@@ -224,7 +226,9 @@ class Ros2Bridge:
             self._from_ros |= set(values)
             self.received += 1
         if values:
-            self._stream.put(joint_state_message(values))
+            with self._stream_lock:  # a Zenoh publisher is used from one thread at a time
+                if self._stream is not None and not self._stop.is_set():
+                    self._stream.put(joint_state_message(values))
 
     def set_values(self, values: Mapping[km.Symbol, float]) -> None:
         """Set configuration values directly (as a Kineverse joint-state message would)."""
@@ -274,10 +278,11 @@ class Ros2Bridge:
             return
         self._stop.set()
         self._thread.join(timeout=5.0)
+        self.transport.close()  # the ROS readers first: their callbacks write to the stream
         self._stream_in.undeclare()
-        self._stream.undeclare()
+        with self._stream_lock:
+            self._stream.undeclare()
         self.mirror.close()
-        self.transport.close()
 
     def __enter__(self) -> Ros2Bridge:
         return self
