@@ -25,6 +25,7 @@ nav:
       - kineverse.geometry: api/geometry.md
       - kineverse.motion: api/motion.md
       - kineverse.network: api/network.md
+      - kineverse.estimation: api/estimation.md
       - kineverse.sim: api/sim.md
       - kineverse.apps: api/apps.md
       - kineverse.viewer: api/viewer.md

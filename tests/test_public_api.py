@@ -9,6 +9,7 @@ import pytest
 import kineverse
 import kineverse.apps as kapps
 import kineverse.assets
+import kineverse.estimation as kest
 import kineverse.geometry as kgeo
 import kineverse.interop.mcap as kmcap
 import kineverse.interop.ros2 as kros2
@@ -31,6 +32,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
         kmodel,
         kkin,
         kgeo,
+        kest,
         kmotion,
         knet,
         ksim,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 __all__ = [
     "CompileError",
+    "EstimationError",
     "ExpressionError",
     "GeometryError",
     "HistoryError",
@@ -153,3 +154,15 @@ class TrackerError(KineverseError, ValueError):
         super().__init__(message)
         #: The frame path at fault, where there is one.
         self.frame = frame
+
+
+class EstimationError(KineverseError, ValueError):
+    """Observations cannot be used to estimate an articulation model (too few, NaN, not
+    rigid transforms, unequal lengths, timestamps not increasing), or a learned edge is not
+    identifiable where a joint is needed. ``part`` names the observed part (or pair) at
+    fault."""
+
+    def __init__(self, message: str, *, part: str | None = None) -> None:
+        super().__init__(message)
+        #: The part (``"a"``) or pair (``"a -> b"``) at fault, where there is one.
+        self.part = part

@@ -1,0 +1,213 @@
+"""Estimating the articulation of observed parts: model selection per pair, structure as
+a minimum spanning tree (Sturm, Stachniss and Burgard, JAIR 41, 2011)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+
+from ..errors import EstimationError
+from ._families import FAMILIES, TRUNCATION, FamilyFit, Noise, chi2, errors, fit_family
+from ._observations import relative_poses, validate_observations
+
+__all__ = ["Articulation", "Edge", "estimate_articulation"]
+
+_MIN_INLIERS = 0.5
+_MAX_AXIS_STD_DEG = 10.0
+_MIN_MOVING = 3  # inlier observations away from the rest pose
+
+
+@dataclass(frozen=True, eq=False)
+class Edge:
+    """The articulation of ``child`` relative to ``parent``: the selected ``fit`` (None
+    if nothing is identifiable), every family's fit by name (``candidates``),
+    ``identifiable`` and, if not, the ``reason``."""
+
+    parent: str
+    child: str
+    fit: FamilyFit | None
+    candidates: dict[str, FamilyFit]
+    identifiable: bool
+    reason: str = ""
+
+    @property
+    def family(self) -> str | None:
+        """The selected family's name (``fixed``, ``prismatic``, ``revolute``, ``screw``)."""
+        return None if self.fit is None else self.fit.family
+
+    @property
+    def weight(self) -> float:
+        """The edge's cost in the spanning tree: the selected fit's BIC per observation."""
+        if self.fit is None:
+            return np.inf
+        return self.fit.bic / len(self.fit.values)
+
+
+@dataclass(frozen=True, eq=False)
+class Articulation:
+    """The estimated kinematic structure: ``root`` part, tree ``edges`` (parent before
+    child, in breadth-first order from the root), and every pair's edge in ``pairs``."""
+
+    root: str
+    parts: tuple[str, ...]
+    edges: tuple[Edge, ...]
+    pairs: dict[tuple[str, str], Edge]
+    noise: Noise
+
+    def edge(self, child: str) -> Edge:
+        """The tree edge whose child is ``child``."""
+        for e in self.edges:
+            if e.child == child:
+                return e
+        raise EstimationError(f"part {child!r} is the root or unknown", part=child)
+
+
+def _doubt(fit: FamilyFit, noise: Noise) -> str:
+    """Why a fit does not identify its joint ('' if it does)."""
+    if fit.inliers.mean() < _MIN_INLIERS:
+        return f"{fit.family} explains only {fit.inliers.mean():.0%} of the observations"
+    if fit.family == "fixed":
+        return ""
+    rest = np.repeat(fit.offset[None], len(fit.values), axis=0)
+    moved = (chi2(errors(rest, fit.poses()), noise) > TRUNCATION) & fit.inliers
+    if moved.sum() < _MIN_MOVING:
+        return f"no significant motion for a {fit.family} joint (beyond the noise)"
+    if not fit.std.get("axis_deg", np.inf) < _MAX_AXIS_STD_DEG:
+        return f"the {fit.family} axis is not determined (1σ {fit.std['axis_deg']:.3g}°)"
+    return ""
+
+
+def _select(
+    parent: str, child: str, rel: np.ndarray, families: Sequence[str], noise: Noise
+) -> Edge:
+    noise = pair_noise(noise, rel)
+    fits = {f: fit for f in families if (fit := fit_family(f, rel, noise)) is not None}
+    if not fits:
+        return Edge(parent, child, None, {}, False, "no family shows enough motion to fit")
+    best = min(fits.values(), key=lambda f: f.bic)
+    why = _doubt(best, noise)
+    fixed = fits.get("fixed")
+    if why and fixed is not None and not _doubt(fixed, noise):
+        best, why = fixed, ""  # the motion is not significant: the parts move together
+    if why:
+        return Edge(parent, child, None, fits, False, f"{parent} -> {child}: {why}")
+    return Edge(parent, child, best, fits, True)
+
+
+def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:
+    """The noise of relative poses T_a⁻¹ T_b when each part's pose has ``noise`` (in its
+    own frame): both parts' errors add, and the parent's rotation error moves the child's
+    position by the lever arm between them."""
+    lever2 = float(np.mean(np.sum(rel[:, :3, 3] ** 2, axis=1)))
+    position = np.sqrt(2 * noise.position**2 + 2 / 3 * noise.rotation**2 * lever2)
+    return Noise(position=float(position), rotation=float(np.sqrt(2) * noise.rotation))
+
+
+def _invert(edge: Edge) -> Edge:
+    """The same articulation seen from the child: T⁻¹(q) expressed as M'(q) · F'."""
+    fits = {name: _invert_fit(fit) for name, fit in edge.candidates.items()}
+    fit = None if edge.fit is None else fits[edge.fit.family]
+    return Edge(edge.child, edge.parent, fit, fits, edge.identifiable, edge.reason)
+
+
+def _invert_fit(fit: FamilyFit) -> FamilyFit:
+    inv = np.linalg.inv(fit.offset)
+    axis = origin = None
+    if fit.axis is not None:
+        axis = -(inv[:3, :3] @ fit.axis)
+    if fit.origin is not None:
+        origin = inv[:3, :3] @ fit.origin + inv[:3, 3]
+        origin = origin - (origin @ axis) * axis
+    return FamilyFit(
+        family=fit.family, offset=inv, values=fit.values, residuals=fit.residuals,
+        inliers=fit.inliers, cost=fit.cost, bic=fit.bic, axis=axis, origin=origin,
+        pitch=fit.pitch, std=fit.std,
+    )  # fmt: skip
+
+
+def _spanning_tree(
+    parts: Sequence[str], pairs: Mapping[tuple[str, str], Edge]
+) -> list[tuple[str, str]]:
+    """Kruskal's minimum spanning tree over the pairs' weights (undirected)."""
+    group = {p: p for p in parts}
+
+    def find(p: str) -> str:
+        while group[p] != p:
+            group[p] = group[group[p]]
+            p = group[p]
+        return p
+
+    chosen = []
+    for a, b in sorted(pairs, key=lambda pair: pairs[pair].weight):
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            group[ra] = rb
+            chosen.append((a, b))
+    return chosen
+
+
+def estimate_articulation(
+    observations: Mapping[str, Any],
+    families: Iterable[str] = FAMILIES,
+    *,
+    root: str | None = None,
+    noise: Noise | None = None,
+    timestamps: Any = None,
+) -> Articulation:
+    """Estimate how observed parts move relative to each other.
+
+    Every pair of parts gets every family fitted to its relative poses (sample consensus,
+    then robust least squares), the family of the lowest BIC selected; the structure is
+    the minimum spanning tree over the pairs weighted by their selected BIC, directed
+    away from ``root``.
+
+    Args:
+        observations: part name → its poses in a common frame, (n, 4, 4) transforms or
+            (n, 7) rows ``x y z qx qy qz qw``, one per time step.
+        families: the candidate families, a subset of :data:`FAMILIES`.
+        root: the part at the tree's root (default: the first part).
+        noise: each observed pose's noise, in the part's own frame (default
+            :class:`Noise`\\ ()); a pair's noise follows by :func:`pair_noise`.
+        timestamps: optional times of the observations (checked: strictly increasing).
+
+    Returns:
+        The structure; an edge that nothing explains has ``identifiable`` False.
+
+    Raises:
+        EstimationError: the observations are unusable (see
+            :func:`~kineverse.estimation.validate_observations`) or a family is unknown.
+    """
+    families = tuple(families)
+    unknown = [f for f in families if f not in FAMILIES]
+    if unknown or not families:
+        raise EstimationError(
+            f"unknown families {unknown}: choose from {', '.join(FAMILIES)}"
+            if unknown
+            else "no families to fit"
+        )
+    noise = noise or Noise()
+    poses = validate_observations(observations, timestamps)
+    parts = tuple(poses)
+    root = parts[0] if root is None else root
+    if root not in poses:
+        raise EstimationError(
+            f"root {root!r} is not an observed part: {', '.join(parts)}", part=root
+        )
+    pairs: dict[tuple[str, str], Edge] = {}
+    for a, b in combinations(parts, 2):
+        pairs[(a, b)] = _select(a, b, relative_poses(poses[a], poses[b]), families, noise)
+    tree = _spanning_tree(parts, pairs)
+    edges, reached, frontier = [], {root}, [root]
+    while frontier:
+        here = frontier.pop(0)
+        for a, b in tree:
+            if here in (a, b) and (b if a == here else a) not in reached:
+                edge = pairs[(a, b)] if a == here else _invert(pairs[(a, b)])
+                edges.append(edge)
+                reached.add(edge.child)
+                frontier.append(edge.child)
+    return Articulation(root, parts, tuple(edges), pairs, noise)
