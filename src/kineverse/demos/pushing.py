@@ -33,6 +33,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "keep_contact": False,
         "normal_smoothing": 0.0,
         "reach_integral_in_contact": True,
+        "hold_navigation": False,
     },
     "kineverse": {"navigation": "cross"},  # the controller's defaults
 }

@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import math as km
 from ..errors import KineverseError
-from ..kinematics import bodies_moving_with, frame_symbols
+from ..kinematics import DiffDriveJoint, bodies_moving_with, frame_symbols
 from ..model import Model, Path, PathLike
 from ._contact import Navigation, contact_model, rate
 from ._integrator import Integrator
@@ -42,7 +42,9 @@ class PushingController:
         navigation: ``"cross"`` (eq. 4.30), ``"linear"`` or ``"cubic"``.
         threshold / offset / keep_contact: see :func:`~kineverse.motion.contact_model`.
         hold_navigation: in contact, aim at the contact point itself (no tangential shift,
-            :meth:`~kineverse.motion.ContactModel.navigation`).
+            :meth:`~kineverse.motion.ContactModel.navigation`); default: on for a
+            differential-drive base (its end effector otherwise oscillates as the normal
+            tilts), off for the others.
         ki_reach / ki_close: integral gains [1/s²] of the reach and close goals (the
             original's 0.01 per 0.1 s iteration is 0.1).
         closed_tolerance: |x − goal| below which the object counts as closed.
@@ -70,7 +72,7 @@ class PushingController:
         threshold: float = 0.01,
         offset: float = 0.0,
         keep_contact: bool = True,
-        hold_navigation: bool = False,
+        hold_navigation: bool | None = None,
         ki_reach: float = 0.1,
         ki_close: float = 0.0,
         exp_factor: float = 1.1,
@@ -119,6 +121,8 @@ class PushingController:
         constraints.update(self.contact.constraints)
         i_reach = km.Position("contact/reach_integral")
         i_close = km.Position("contact/close_integral")
+        if hold_navigation is None:
+            hold_navigation = base is not None and isinstance(model.get(base), DiffDriveJoint)
         g = self.contact.navigation(navigation, hold_in_contact=hold_navigation)
         reach = -(g + ki_reach * i_reach)
         close = -(target - goal) - ki_close * i_close
