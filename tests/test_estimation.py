@@ -232,3 +232,30 @@ def test_bad_timestamps_unknown_families_and_root_raise():
     with pytest.raises(EstimationError, match="root") as err:
         estimate_articulation(obs, root="c")
     assert err.value.part == "c"
+
+
+def test_the_learned_model_is_operations_whose_fk_reproduces_the_observations(cabinet):
+    from kineverse.estimation import add_articulation, relative_poses
+    from kineverse.kinematics import ForwardKinematics
+    from kineverse.model import Model
+
+    obs, _, result = cabinet
+    model = Model()
+    add_articulation(model, result, "cabinet")
+    tags = model.tags
+    assert "create cabinet/links/door" in tags and "create cabinet/joints/drawer" in tags
+    fk = ForwardKinematics(model, "cabinet", backend="casadi")
+    assert set(result.parts) <= set(fk.links)
+    for edge in result.edges:
+        if edge.family == "fixed":
+            continue
+        q = edge.fit.values
+        rel = relative_poses(obs[edge.parent], obs[edge.child])
+        for k in np.flatnonzero(edge.fit.inliers)[::10]:
+            values = {f"cabinet/joints/{edge.child}": q[k]}
+            poses = fk.poses(fk.vector(values))
+            got = np.linalg.inv(poses[edge.parent]) @ poses[edge.child]
+            assert np.allclose(got, edge.fit.poses(q[k : k + 1])[0], atol=1e-6)
+            assert np.linalg.norm(got[:3, 3] - rel[k, :3, 3]) < 0.2
+    assert "connect cabinet/links/base cabinet/links/drawer" in tags
+    assert Model.load(model.save()).tags == tags  # saved and replayed like a URDF object

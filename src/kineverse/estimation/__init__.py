@@ -17,5 +17,7 @@ from ._observations import MIN_OBSERVATIONS as MIN_OBSERVATIONS
 from ._observations import as_poses as as_poses
 from ._observations import relative_poses as relative_poses
 from ._observations import validate_observations as validate_observations
+from ._operations import add_articulation as add_articulation
+from ._operations import articulation_operations as articulation_operations
 
 __all__ = [name for name in dir() if not name.startswith("_")]

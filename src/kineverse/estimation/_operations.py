@@ -1,0 +1,100 @@
+"""The estimated articulation written as Kineverse operations (like a loaded URDF)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import EstimationError
+from ..kinematics import (
+    ArticulatedObject,
+    Connect,
+    FixedJoint,
+    Joint,
+    Limits,
+    PrismaticJoint,
+    RevoluteJoint,
+    RigidBody,
+    ScrewJoint,
+)
+from ..model import Append, Change, Create, Model, Path, PathLike
+from ._estimate import Articulation, Edge
+
+__all__ = ["add_articulation", "articulation_operations"]
+
+
+def _translation(p: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, 3] = p
+    return out
+
+
+def _joints(edge: Edge, prefix: Path) -> list[tuple[str, Joint]]:
+    """(child link name, joint) from the parent towards the observed child."""
+    fit = edge.fit
+    if fit is None:
+        raise EstimationError(f"{edge.parent} -> {edge.child}: {edge.reason}", part=edge.child)
+    links, name = prefix / "links", str(prefix / "joints" / edge.child)
+    parent, child = links / edge.parent, links / edge.child
+    if fit.family == "fixed":
+        return [(edge.child, FixedJoint(name, parent, child, origin=fit.offset))]
+    q = fit.values[fit.inliers]
+    limits = Limits(lower=float(q.min()), upper=float(q.max()))
+    if fit.family == "prismatic":
+        a = fit.offset[:3, :3].T @ fit.axis
+        axis = (float(a[0]), float(a[1]), float(a[2]))
+        joint = PrismaticJoint(name, parent, child, origin=fit.offset, axis=axis, limits=limits)
+        return [(edge.child, joint)]
+    # rotation about a line through fit.origin: a joint frame on the line, then the offset
+    pivot = f"{edge.child}__axis"
+    assert fit.axis is not None and fit.origin is not None
+    origin, axis = _translation(fit.origin), (fit.axis[0], fit.axis[1], fit.axis[2])
+    pivot_path = links / pivot
+    moving: Joint
+    if fit.family == "screw":
+        moving = ScrewJoint(
+            name, parent, pivot_path, origin=origin, axis=axis, limits=limits, pitch=fit.pitch
+        )
+    else:
+        moving = RevoluteJoint(name, parent, pivot_path, origin=origin, axis=axis, limits=limits)
+    offset = _translation(-fit.origin) @ fit.offset
+    return [
+        (pivot, moving),
+        (edge.child, FixedJoint(f"{name}__offset", links / pivot, child, origin=offset)),
+    ]
+
+
+def articulation_operations(articulation: Articulation, prefix: PathLike) -> list[Change]:
+    """The tagged operations that build ``articulation`` under ``prefix``: ``create
+    <prefix>``, ``create <prefix>/links/<part>``, ``create <prefix>/joints/<part>`` and
+    ``connect <parent link> <child link>`` as for a URDF. A revolute or screw edge gets a
+    frame ``<part>__axis`` on its axis and a fixed joint ``<part>__offset`` to the part.
+    Joint limits are the inliers' observed range.
+
+    Raises:
+        EstimationError: a tree edge is not identifiable.
+    """
+    prefix = Path(prefix)
+    root = prefix / "links" / articulation.root
+    changes: list[Change] = [
+        Append(
+            f"create {prefix}",
+            Create(prefix, ArticulatedObject(str(prefix), root=articulation.root)),
+        ),
+        Append(f"create {root}", Create(root, RigidBody())),
+    ]
+    for edge in articulation.edges:
+        for link, joint in _joints(edge, prefix):
+            path = prefix / "links" / link
+            jpath = Path(joint.name)
+            changes.append(Append(f"create {path}", Create(path, RigidBody())))
+            changes.append(Append(f"create {jpath}", Create(jpath, joint)))
+            changes.append(
+                Append(f"connect {joint.parent} {path}", Connect(jpath, joint.parent, path))
+            )
+    return changes
+
+
+def add_articulation(model: Model, articulation: Articulation, prefix: PathLike) -> Path:
+    """Apply :func:`articulation_operations` to ``model``; returns the object's path."""
+    model.change(articulation_operations(articulation, prefix))
+    return Path(prefix)
