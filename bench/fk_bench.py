@@ -37,7 +37,7 @@ from kineverse.kinematics import ForwardKinematics, load_urdf
 from kineverse.model import Model, escape_part
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SHARED = assets.ROOT
+DATA = assets.ROOT
 ERD = (
     pathlib.Path(sysconfig.get_paths()["purelib"])
     / "cmeel.prefix"
@@ -48,9 +48,9 @@ ERD = (
 ROBOTS = {
     "pr2": (ERD / "pr2_description/urdf/pr2.urdf", "r_gripper_tool_frame"),
     "tiago": (ERD / "tiago_description/robots/tiago.urdf", "arm_tool_link"),
-    "fetch": (SHARED / "fetch_description/robots/fetch.urdf", "gripper_link"),
+    "fetch": (DATA / "fetch_description/robots/fetch.urdf", "gripper_link"),
     "kitchen": (
-        SHARED / "iai_kitchen/urdf_obj/IAI_kitchen.urdf",
+        DATA / "iai_kitchen/urdf_obj/IAI_kitchen.urdf",
         "sink_area_left_upper_drawer_handle",
     ),
 }

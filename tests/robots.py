@@ -7,7 +7,7 @@ import sysconfig
 
 from kineverse import assets
 
-SHARED = assets.ROOT  # the data the project ships (kineverse.assets), one folder per package
+DATA = assets.ROOT  # the data the project ships (kineverse.assets), one folder per package
 
 
 def _erd_root() -> pathlib.Path:
@@ -25,9 +25,9 @@ URDFS = {
     "tiago": ERD / "tiago_description/robots/tiago.urdf",
     "panda": ERD / "panda_description/urdf/panda.urdf",
     "ur5": ERD / "ur_description/urdf/ur5_robot.urdf",
-    "fetch": SHARED / "fetch_description/robots/fetch.urdf",
-    "kitchen": SHARED / "iai_kitchen/urdf_obj/IAI_kitchen.urdf",
-    "testbot": SHARED / "kineverse/urdf/testbot.urdf",
-    "microwave": SHARED / "kineverse/urdf/microwave.urdf",
-    "fetch_thesis": SHARED / "kineverse_experiment_world/urdf/fetch.urdf",
+    "fetch": DATA / "fetch_description/robots/fetch.urdf",
+    "kitchen": DATA / "iai_kitchen/urdf_obj/IAI_kitchen.urdf",
+    "testbot": DATA / "kineverse/urdf/testbot.urdf",
+    "microwave": DATA / "kineverse/urdf/microwave.urdf",
+    "fetch_thesis": DATA / "kineverse_experiment_world/urdf/fetch.urdf",
 }

@@ -21,7 +21,7 @@ from kineverse.kinematics import (
     load_urdf,
 )
 from kineverse.model import Create, Model, Remove, Set
-from robots import SHARED, URDFS
+from robots import DATA, URDFS
 
 x, y = km.Position("obj/x"), km.Position("obj/y")
 
@@ -66,8 +66,8 @@ def test_analytic_primitives(geom_a, geom_b, offset, expected, pa, pb):
         assert scene.contacts("world/a", "world/b") == []
 
 
-HANDLE = SHARED / "iai_kitchen/meshes/handles/Handle80.obj"
-DRAWER = SHARED / "iai_kitchen/meshes/drawers/Drawer_80_14.obj"
+HANDLE = DATA / "iai_kitchen/meshes/handles/Handle80.obj"
+DRAWER = DATA / "iai_kitchen/meshes/drawers/Drawer_80_14.obj"
 
 
 @pytest.mark.parametrize("mode", ["bvh", "hull"])

@@ -10,9 +10,9 @@ from kineverse.errors import GeometryError
 from kineverse.geometry import CollisionScene, MeshCache
 from kineverse.kinematics import Mesh, RigidBody, Shape, Sphere
 from kineverse.model import Create, Model
-from robots import SHARED
+from robots import DATA
 
-HANDLE = SHARED / "iai_kitchen/meshes/handles/Handle60.obj"
+HANDLE = DATA / "iai_kitchen/meshes/handles/Handle60.obj"
 x = km.Position("probe/x")
 
 

@@ -20,7 +20,7 @@ from kineverse.kinematics import (
     to_urdf,
 )
 from kineverse.model import Create, Model, Path
-from robots import SHARED, URDFS
+from robots import DATA, URDFS
 
 
 def load(source, prefix="robot", **kwargs):
@@ -111,7 +111,7 @@ def test_export_names_the_joint_urdf_cannot_express():
 
 
 def test_xacro_files_load():
-    m, path = load(SHARED / "iai_kitchen/urdf_obj/iai_kitchen_python.urdf.xacro", prefix="k")
+    m, path = load(DATA / "iai_kitchen/urdf_obj/iai_kitchen_python.urdf.xacro", prefix="k")
     assert len(m.get(path).links) > 100
 
 
@@ -119,7 +119,7 @@ def test_package_uris_resolve_through_maps_ros_package_path_and_ancestors(tmp_pa
     urdf = URDFS["fetch"]
     r = PackageResolver(base_dir=urdf.parent)
     assert r.resolve("package://fetch_description/meshes/l_wheel_link.STL").is_file()
-    monkeypatch.setenv("ROS_PACKAGE_PATH", str(SHARED))
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(DATA))
     assert PackageResolver().resolve("package://iai_kitchen/package.xml").is_file()
     explicit = PackageResolver({"fetch_description": tmp_path})
     assert explicit.resolve("package://fetch_description/x.stl") == tmp_path / "x.stl"

@@ -13,7 +13,7 @@ from kineverse.kinematics import load_urdf
 from kineverse.model import Model
 from kineverse.motion import ConfigurationTracker, TrackerEstimate
 from kineverse.motion._tracker_methods import thesis_controller
-from robots import SHARED, URDFS
+from robots import DATA, URDFS
 
 
 def _load(file, prefix=None):
@@ -69,7 +69,7 @@ def _recovers(model, frames, *, samples=3, seed=0, method="default", **kwargs):
 
 @pytest.mark.parametrize("robot", ["panda", "testbot", "fetch_gripper", "ur5"])
 def test_noise_free_observations_of_all_links_give_q_back_on_other_robots(robot):
-    file = SHARED / "kineverse_experiment_world/urdf/fetch_gripper.urdf"
+    file = DATA / "kineverse_experiment_world/urdf/fetch_gripper.urdf"
     model, frames = _load(URDFS[robot] if robot in URDFS else file)
     tracker = _recovers(model, frames)
     assert tracker.symbols
