@@ -147,14 +147,8 @@ def _replace_member(container: Any, part: str, value: Any) -> Any:
     raise LookupError(f"the parent of @ holds a {type(container).__name__}, which has no members")
 
 
-def set_value(root: Any, path: Path, value: Any) -> Any:
-    """A new root with ``value`` at ``path`` (``MISSING`` removes it); ``root`` is untouched.
-
-    The parent of ``path`` must exist.
-
-    Raises:
-        PathError: if the parent is missing or cannot hold the member.
-    """
+def _parents(root: Any, path: Path) -> list[Any]:
+    """The containers from the root down to ``path``'s parent (which must exist)."""
     if not path:
         raise PathError("cannot replace the root of the data tree", path=path)
     chain = [root]
@@ -166,6 +160,18 @@ def set_value(root: Any, path: Path, value: Any) -> Any:
                 path=path,
             )
         chain.append(nxt)
+    return chain
+
+
+def set_value(root: Any, path: Path, value: Any) -> Any:
+    """A new root with ``value`` at ``path`` (``MISSING`` removes it); ``root`` is untouched.
+
+    The parent of ``path`` must exist.
+
+    Raises:
+        PathError: if the parent is missing or cannot hold the member.
+    """
+    chain = _parents(root, path)
     new = value
     for i in range(len(path) - 1, -1, -1):
         new = _with_member(chain[i], path[i], new, path, i)
@@ -180,17 +186,7 @@ def set_owned(root: Any, path: Path, value: Any, owned: dict[tuple, Any]) -> Any
     path, so nothing anyone else holds is ever changed: clear ``owned`` before a state is
     kept or exposed. Writing n siblings into one dict then costs O(n), not O(n²).
     """
-    if not path:
-        raise PathError("cannot replace the root of the data tree", path=path)
-    chain = [root]
-    for i, part in enumerate(path[:-1]):
-        nxt = _member(chain[-1], part)
-        if nxt is MISSING:
-            raise PathError(
-                f"cannot write {path}: its parent {Path(path[: i + 1])} does not exist",
-                path=path,
-            )
-        chain.append(nxt)
+    chain = _parents(root, path)
     new = value
     for i in range(len(path) - 1, -1, -1):
         container, key = chain[i], path[:i]
