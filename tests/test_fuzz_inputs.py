@@ -7,7 +7,6 @@ imported or run, and a confined load opens no file (an audit hook watches).
 import copy
 import json
 import re
-import sys
 import warnings
 
 import pytest
@@ -15,28 +14,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import kineverse.math as km
+from audit import NAMES, watch
 from kineverse.errors import KineverseError
 from kineverse.kinematics import DiffDriveJoint, Frame, insert_joint, load_urdf
 from kineverse.model import Append, Create, Model, Replace, read_json
 from robots import URDFS
 
-CANARIES = ["antigravity", "this", "tabnanny", "pickletools", "webbrowser", "turtle"]
-NAMES = [f"{m}.main" for m in CANARIES] + ["os.system", "builtins.eval", "subprocess.run"]
-_watch = {"on": False, "seen": []}
-
-
-def _audit(event, args):
-    if not _watch["on"]:
-        return
-    if event == "import" and args and str(args[0]).split(".")[0] in CANARIES:
-        _watch["seen"].append((event, args[0]))
-    elif event in ("os.system", "subprocess.Popen", "os.exec", "os.posix_spawn"):
-        _watch["seen"].append((event, args))
-    elif event == "open" and _watch.get("no_open"):
-        _watch["seen"].append((event, args[0]))
-
-
-sys.addaudithook(_audit)
+_watch = watch  # the shared audit hook's record (tests/audit.py)
 COUNTS: dict[str, dict[str, int]] = {}
 
 

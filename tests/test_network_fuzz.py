@@ -5,7 +5,6 @@ the model is unchanged; on success it equals a replay of its sequence; nothing t
 names is imported or run (an audit hook watches). ``--fuzz-long`` tries many more."""
 
 import json
-import sys
 import time
 
 import pytest
@@ -13,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import kineverse.math as km
+from audit import NAMES, watch
 from kineverse.errors import KineverseError
 from kineverse.model import (
     DEFAULT_REGISTRY,
@@ -32,22 +32,7 @@ from kineverse.model import (
 from kineverse.network import ModelClient, ModelServer, encode_changes, open_session
 from test_network import free_endpoint, raw_query
 
-#: modules and callables that fuzzed data names: none may be imported or run
-CANARIES = ["antigravity", "this", "tabnanny", "pickletools", "webbrowser", "turtle"]
-NAMES = [f"{m}.main" for m in CANARIES] + ["os.system", "builtins.eval", "subprocess.run"]
-_watch = {"on": False, "seen": []}
-
-
-def _audit(event, args):
-    if not _watch["on"]:
-        return
-    if event == "import" and args and str(args[0]).split(".")[0] in CANARIES:
-        _watch["seen"].append((event, args[0]))
-    elif event in ("os.system", "subprocess.Popen", "os.exec", "os.posix_spawn"):
-        _watch["seen"].append((event, args))
-
-
-sys.addaudithook(_audit)
+_watch = watch  # the shared audit hook's record (tests/audit.py)
 
 
 def _typed_errors():
