@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import GeometryError
 from ..kinematics import Box, Capsule, Cylinder, Geometry, Mesh, Sphere
+from ..kinematics import load_mesh as _load
 from ._decompose import Decomposition, bvh_of, decompose, hull_of
 
 __all__ = ["MeshCache", "MeshMode"]
@@ -18,22 +19,6 @@ __all__ = ["MeshCache", "MeshMode"]
 #: is within the cache's ``tolerance``, else the BVH.
 MeshMode = Literal["hull", "bvh", "decomposition", "auto"]
 MESH_MODES: tuple[str, ...] = get_args(MeshMode)
-
-
-def _load(filename: str) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh
-
-    try:
-        loaded = trimesh.load(filename, force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many kinds for unreadable files
-        raise GeometryError(f"cannot read mesh {filename}: {exc}") from exc
-    vertices = np.asarray(getattr(loaded, "vertices", ()), dtype=float)
-    faces = np.asarray(getattr(loaded, "faces", ()), dtype=np.int64)
-    if vertices.ndim != 2 or len(vertices) < 4 or faces.ndim != 2 or len(faces) == 0:
-        raise GeometryError(f"mesh {filename} is empty or has fewer than 4 vertices")
-    if np.linalg.matrix_rank(vertices - vertices.mean(axis=0), tol=1e-9) < 3:
-        raise GeometryError(f"mesh {filename} is degenerate (all vertices in a plane)")
-    return vertices, faces
 
 
 class MeshCache:

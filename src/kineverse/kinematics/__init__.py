@@ -28,6 +28,8 @@ from ._joints import PlanarJoint as PlanarJoint
 from ._joints import PrismaticJoint as PrismaticJoint
 from ._joints import RevoluteJoint as RevoluteJoint
 from ._joints import ScrewJoint as ScrewJoint
+from ._mesh_files import MeshData as MeshData
+from ._mesh_files import load_mesh as load_mesh
 from ._packages import PackageResolver as PackageResolver
 from ._types import ArticulatedObject as ArticulatedObject
 from ._types import Box as Box

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from ..errors import KineverseError
+from ..errors import GeometryError, KineverseError, MissingExtraError
 from ..model import Model, Path, PathLike
 from ._joints import RevoluteJoint
+from ._mesh_files import load_mesh
 from ._types import ArticulatedObject, Cylinder, Mesh, Sphere
 
 __all__ = ["WheelSetup", "find_wheels"]
@@ -104,14 +104,9 @@ def _shape_radius(shape: object, axis: np.ndarray) -> float | None:
         return float(geometry.radius + np.linalg.norm(np.cross(T[:3, 3], axis)))
     elif isinstance(geometry, Mesh):
         try:
-            import trimesh
-        except ImportError:
+            local = load_mesh(geometry).vertices
+        except (GeometryError, MissingExtraError):  # unreadable mesh: no radius from it
             return None
-        try:
-            loaded: Any = trimesh.load(geometry.filename, force="mesh", process=False)
-        except Exception:  # unreadable mesh: no radius from it
-            return None
-        local = np.asarray(loaded.vertices) * np.asarray(geometry.scale)
         points = local @ T[:3, :3].T + T[:3, 3]
     else:
         return None

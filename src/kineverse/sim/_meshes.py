@@ -6,8 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import GeometryError
-from ..geometry._meshes import _load
-from ..kinematics import Mesh
+from ..kinematics import Mesh, load_mesh
 
 __all__ = ["MeshAssets"]
 
@@ -49,7 +48,7 @@ class MeshAssets:
     def _file(self, filename: str) -> str | None:
         if filename not in self._files:
             try:
-                vertices, faces = _load(filename)
+                vertices, faces = load_mesh(filename)
             except GeometryError as exc:
                 self.skipped[filename] = str(exc)
                 self._files[filename] = None
