@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import EstimationError
+from ._consensus import values
 from ._families import FAMILIES, TRUNCATION, FamilyFit, Noise, chi2, errors, fit_family
 from ._observations import relative_poses, validate_observations
 
@@ -36,7 +37,7 @@ class Edge:
 
     @property
     def family(self) -> str | None:
-        """The selected family's name (``fixed``, ``prismatic``, ``revolute``, ``screw``)."""
+        """The selected family's name (one of :data:`FAMILIES`), None if unidentifiable."""
         return None if self.fit is None else self.fit.family
 
     @property
@@ -122,8 +123,12 @@ def _invert_fit(fit: FamilyFit) -> FamilyFit:
     if fit.origin is not None:
         origin = inv[:3, :3] @ fit.origin + inv[:3, 3]
         origin = origin - (origin @ axis) * axis
+    q = fit.values
+    if fit.family == "planar":  # the plane coordinates of the inverse poses (θ flips sign)
+        assert axis is not None
+        q = values("planar", axis, None, 0.0, inv, np.linalg.inv(fit.poses()), None)
     return FamilyFit(
-        family=fit.family, offset=inv, values=fit.values, residuals=fit.residuals,
+        family=fit.family, offset=inv, values=q, residuals=fit.residuals,
         inliers=fit.inliers, cost=fit.cost, bic=fit.bic, axis=axis, origin=origin,
         pitch=fit.pitch, std=fit.std,
     )  # fmt: skip

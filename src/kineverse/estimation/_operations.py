@@ -11,6 +11,7 @@ from ..kinematics import (
     FixedJoint,
     Joint,
     Limits,
+    PlanarJoint,
     PrismaticJoint,
     RevoluteJoint,
     RigidBody,
@@ -37,6 +38,19 @@ def _joints(edge: Edge, prefix: Path) -> list[tuple[str, Joint]]:
     parent, child = links / edge.parent, links / edge.child
     if fit.family == "fixed":
         return [(edge.child, FixedJoint(name, parent, child, origin=fit.offset))]
+    if fit.family == "planar":  # in the plane through the rest position, then F's rotation
+        assert fit.axis is not None
+        pivot = f"{edge.child}__plane"
+        normal = (float(fit.axis[0]), float(fit.axis[1]), float(fit.axis[2]))
+        plane = PlanarJoint(
+            name, parent, links / pivot, origin=_translation(fit.offset[:3, 3]), axis=normal
+        )
+        rotation = fit.offset.copy()
+        rotation[:3, 3] = 0.0
+        return [
+            (pivot, plane),
+            (edge.child, FixedJoint(f"{name}__offset", links / pivot, child, origin=rotation)),
+        ]
     q = fit.values[fit.inliers]
     limits = Limits(lower=float(q.min()), upper=float(q.max()))
     if fit.family == "prismatic":
@@ -67,8 +81,10 @@ def articulation_operations(articulation: Articulation, prefix: PathLike) -> lis
     """The tagged operations that build ``articulation`` under ``prefix``: ``create
     <prefix>``, ``create <prefix>/links/<part>``, ``create <prefix>/joints/<part>`` and
     ``connect <parent link> <child link>`` as for a URDF. A revolute or screw edge gets a
-    frame ``<part>__axis`` on its axis and a fixed joint ``<part>__offset`` to the part.
-    Joint limits are the inliers' observed range.
+    frame ``<part>__axis`` on its axis and a fixed joint ``<part>__offset`` to the part;
+    a planar edge a :class:`~kineverse.kinematics.PlanarJoint` to a frame
+    ``<part>__plane`` (its DoFs ``x``, ``y``, ``theta``) and the same offset joint.
+    1-DoF joint limits are the inliers' observed range.
 
     Raises:
         EstimationError: a tree edge is not identifiable.

@@ -1,117 +1,191 @@
-"""Least-squares refinement of a 1-DoF family over its parameters and joint values."""
+"""Robust least squares over a family's parameters and every observation's joint values.
+
+Levenberg–Marquardt on the compiled residuals and Jacobians of :mod:`._symbolic`. Each
+observation's residual depends on the k family parameters and on its own d joint values,
+so the normal equations are an arrow matrix: the joint values are eliminated per
+observation (Schur complement, d × d blocks) and only a k × k system is solved. The loss
+is Cauchy on each observation's squared normalised error s: ρ(s) = c² log(1 + s/c²),
+minimised by reweighting (w = ρ′(s)).
+
+The covariance of the parameters is the Gauss–Newton one on the inliers, with the joint
+values eliminated the same way, scaled by the inliers' residual variance
+σ̂² = Σ s / (6 n − k − d n) (1 when the stated noise is right).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ._se3 import basis, rotvec_matrix, screw_poses, slide_poses, vee
+from ._consensus import TRUNCATION
+from ._se3 import basis, reference, rotvec_matrix
+from ._symbolic import DOFS, PARAMS, constants, observation_rows, residual_function
 
-__all__ = ["refine"]
+__all__ = ["Refined", "refine"]
 
-_SCALE = 3.0  # of the Cauchy loss, in units of the noise
+_C2 = 16.0  # Cauchy scale c² of an observation's squared normalised error (6 dof: mean 6)
 
 
-def _unpack(family, x, axis0, origin0, offset0):
-    e1, e2 = basis(axis0)
-    axis = axis0 + x[0] * e1 + x[1] * e2
-    axis = axis / np.linalg.norm(axis)
-    k = 2
-    origin = None
-    pitch = 0.0
-    if family != "prismatic":
-        origin = origin0 + x[2] * e1 + x[3] * e2
-        k = 4
+@dataclass(frozen=True)
+class Refined:
+    """A refined estimate: the family's parameters, joint values ``q`` (n, d), squared
+    normalised errors ``s`` (n,), parameter covariance ``cov`` (k × k, in the steps'
+    coordinates) and the inliers' residual variance ``scale`` (σ̂²)."""
+
+    axis: np.ndarray
+    origin: np.ndarray | None
+    pitch: float
+    offset: np.ndarray
+    q: np.ndarray
+    s: np.ndarray
+    cov: np.ndarray
+    scale: float
+
+    def std(self, family: str) -> dict[str, float]:
+        """1σ of ``axis_deg`` (the axis' or plane normal's direction), ``origin_m`` (the
+        axis line's position, revolute and screw) and ``pitch`` (screw)."""
+        var = np.maximum(np.diag(self.cov), 0.0)
+        std = {"axis_deg": float(np.degrees(np.sqrt(var[0] + var[1])))}
+        if family in ("revolute", "screw"):
+            std["origin_m"] = float(np.sqrt(var[2] + var[3]))
         if family == "screw":
-            pitch = float(x[4])
-            k = 5
-    offset = offset0.copy()
-    offset[:3, 3] = offset0[:3, 3] + x[k : k + 3]
-    offset[:3, :3] = offset0[:3, :3] @ rotvec_matrix(x[k + 3 : k + 6])
-    return axis, origin, pitch, offset, k + 6
+            std["pitch"] = float(np.sqrt(var[10]))
+        return std
 
 
-def _poses(family, axis, origin, pitch, offset, q):
-    if family == "prismatic":
-        return slide_poses(axis, offset, q)
-    return screw_poses(axis, origin, pitch, offset, q)
+class _Problem:
+    """One family's residuals on one set of observations."""
+
+    def __init__(self, family: str, obs: np.ndarray, noise) -> None:
+        self.family, self.n = family, len(obs)
+        self.k, self.d = PARAMS[family], DOFS[family]
+        self.fn = residual_function(family)
+        self.x = np.zeros((self.n, self.k + self.d + 25 + 12))
+        self.x[:, self.k + self.d + 25 :] = observation_rows(obs)
+        p, r = 1.0 / noise.position, 1.0 / noise.rotation
+        self.scale = np.array([p, p, p, r, r, r])
+
+    def evaluate(self, state: tuple, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        k, d = self.k, self.d
+        self.x[:, k : k + d] = q
+        self.x[:, k + d : k + d + 25] = constants(self.family, *state)
+        out = self.fn.batch(self.x)
+        return out["r"] * self.scale, out["J"] * self.scale[:, None]
+
+    def step(self, state: tuple, dx: np.ndarray) -> tuple:
+        axis, origin, pitch, offset = state
+        e1, e2 = basis(axis)
+        new_axis = axis + dx[0] * e1 + dx[1] * e2
+        new_axis = new_axis / np.linalg.norm(new_axis)
+        offset = offset.copy()
+        if self.family == "planar":
+            offset[:3, 3] += dx[2] * axis
+            offset[:3, :3] = rotvec_matrix(dx[3] * e1 + dx[4] * e2) @ offset[:3, :3]
+            return new_axis, origin, pitch, offset
+        k = 2 if self.family == "prismatic" else 4
+        if k == 4:
+            origin = origin + dx[2] * e1 + dx[3] * e2
+        if self.family == "screw":
+            pitch = pitch + float(dx[10])
+        offset[:3, 3] += dx[k : k + 3]
+        offset[:3, :3] = offset[:3, :3] @ rotvec_matrix(dx[k + 3 : k + 6])
+        return new_axis, origin, pitch, offset
 
 
-def refine(family, obs, noise, axis0, origin0, pitch0, offset0, q0, values):
-    """Robust least squares from a sample-consensus start over the family's parameters;
-    the joint values are projected out (``values`` gives the best q of each observation
-    for given parameters). Returns axis, origin, pitch, offset, joint values and the 1σ
-    uncertainties (``axis_deg``, ``origin_m``, ``pitch``)."""
-    n_global = {"prismatic": 8, "revolute": 10, "screw": 11}[family]
-    x0 = np.zeros(n_global)
-    if family == "screw":
-        x0[4] = pitch0
-    if family != "prismatic" and origin0 is not None:
-        origin0 = origin0 - (origin0 @ axis0) * axis0
-
-    def residuals(x: np.ndarray) -> np.ndarray:
-        axis, origin, pitch, offset, _ = _unpack(family, x, axis0, origin0, offset0)
-        q = values(family, axis, origin, pitch, offset, obs, noise)
-        pred = _poses(family, axis, origin, pitch, offset, q)
-        dp = (obs[:, :3, 3] - pred[:, :3, 3]) / noise.position
-        dr = vee(np.swapaxes(pred[:, :3, :3], 1, 2) @ obs[:, :3, :3]) / noise.rotation
-        return np.concatenate([dp, dr], axis=1).reshape(-1)
-
-    x, jac, r = _levenberg_marquardt(residuals, x0)
-    axis, origin, pitch, offset, _ = _unpack(family, x, axis0, origin0, offset0)
-    q = values(family, axis, origin, pitch, offset, obs, noise)
-    return axis, origin, pitch, offset, q, _std(family, jac, r, n_global)
+def _blocks(r: np.ndarray, jac: np.ndarray, w: np.ndarray, k: int):
+    """The normal equations' blocks: A = Σ w JxᵀJx, per observation B = w JxᵀJq and
+    C = w JqᵀJq, gradients gx = Σ w Jxᵀr and gq = w Jqᵀr."""
+    jx, jq = jac[:, :, :k], jac[:, :, k:]
+    wjx_t = (jx * w[:, None, None]).transpose(0, 2, 1)
+    wjq_t = (jq * w[:, None, None]).transpose(0, 2, 1)
+    a = wjx_t.transpose(1, 0, 2).reshape(k, -1) @ jx.reshape(-1, k)
+    gq = (wjq_t @ r[:, :, None])[:, :, 0]
+    gx = wjx_t.transpose(1, 0, 2).reshape(k, -1) @ r.reshape(-1)
+    return a, wjx_t @ jq, wjq_t @ jq, gx, gq
 
 
-def _cauchy(r: np.ndarray) -> float:
-    return float(_SCALE**2 * np.log1p((r / _SCALE) ** 2).sum())
+def _cauchy(s: np.ndarray) -> float:
+    return float(_C2 * np.log1p(s / _C2).sum())
 
 
-def _jacobian(fun, x: np.ndarray, r: np.ndarray) -> np.ndarray:
-    jac = np.empty((len(r), len(x)))
-    for i in range(len(x)):
-        dx = np.zeros_like(x)
-        dx[i] = 1e-6
-        jac[:, i] = (fun(x + dx) - r) / 1e-6
-    return jac
-
-
-def _levenberg_marquardt(fun, x, iterations: int = 20):
-    """Robust (Cauchy, iteratively reweighted) Levenberg–Marquardt on small parameter
-    vectors: normal equations, forward-difference Jacobian (scipy's solvers spend their
-    time in SVDs of the tall Jacobian, which is slow under a loaded multi-threaded BLAS)."""
-    r = fun(x)
-    cost, lam = _cauchy(r), 1e-3
-    jac = _jacobian(fun, x, r)
+def refine(
+    family: str,
+    obs: np.ndarray,
+    noise,
+    axis: np.ndarray,
+    origin: np.ndarray | None,
+    pitch: float,
+    offset: np.ndarray,
+    q: np.ndarray,
+    iterations: int = 25,
+) -> Refined:
+    """Refine a sample-consensus start (``axis``, ``origin``, ``pitch``, ``offset`` = the
+    pose at q = 0, joint values ``q``) of ``family`` on the (n, 4, 4) relative poses
+    ``obs`` by robust Levenberg–Marquardt."""
+    prob = _Problem(family, obs, noise)
+    k, d, n = prob.k, prob.d, prob.n
+    ref = reference(axis)
+    if family == "planar":
+        origin = ref  # the plane axes' reference vector, fixed for the run
+    elif origin is not None:
+        origin = origin - (origin @ axis) * axis
+    state = (axis, origin, float(pitch), offset)
+    q = np.asarray(q, dtype=float).reshape(n, d).copy()
+    r, jac = prob.evaluate(state, q)
+    s = np.einsum("ni,ni->n", r, r)
+    cost, lam = _cauchy(s), 1e-3
+    eye_k, eye_d = np.eye(k), np.eye(d)
     for _ in range(iterations):
-        w = 1.0 / (1.0 + (r / _SCALE) ** 2)
-        h = jac.T @ (w[:, None] * jac)
-        g = jac.T @ (w * r)
-        step = np.linalg.solve(h + lam * (np.diag(np.diag(h)) + 1e-9 * np.eye(len(x))), -g)
-        r_new = fun(x + step)
-        cost_new = _cauchy(r_new)
-        if cost_new < cost:
-            x, r, lam = x + step, r_new, max(lam / 3, 1e-7)
-            done = cost - cost_new < 1e-4 * cost
-            cost = cost_new
+        a, b, c, gx, gq = _blocks(r, jac, 1.0 / (1.0 + s / _C2), k)
+        c_inv = np.linalg.inv(c + lam * (c * eye_d) + 1e-9 * eye_d)
+        bc = b @ c_inv
+        reduced = bc.transpose(1, 0, 2).reshape(k, -1) @ b.transpose(0, 2, 1).reshape(-1, k)
+        schur = a + lam * np.diag(np.diag(a)) + 1e-9 * eye_k - reduced
+        dx = np.linalg.solve(schur, -(gx - bc.transpose(1, 0, 2).reshape(k, -1) @ gq.reshape(-1)))
+        dq = -(c_inv @ (gq + dx @ b)[:, :, None])[:, :, 0]
+        trial, q_trial = prob.step(state, dx), q + dq
+        r_t, jac_t = prob.evaluate(trial, q_trial)
+        s_t = np.einsum("ni,ni->n", r_t, r_t)
+        cost_t = _cauchy(s_t)
+        if cost_t < cost:
+            done = cost - cost_t < 1e-2 + 1e-7 * cost  # in χ²: steps far below 1σ
+            state, q, r, jac, s, cost = trial, q_trial, r_t, jac_t, s_t, cost_t
+            lam = max(lam / 3, 1e-9)
             if done:
                 break
-            jac = _jacobian(fun, x, r)
         else:
-            lam *= 4
+            lam *= 5
             if lam > 1e8:
                 break
-    return x, jac, r
+    cov, scale = _covariance(r, jac, s, k, d)
+    axis, origin, pitch, offset = state
+    if family == "planar":
+        q = _planar_values(axis, ref, q)
+        origin = None
+    return Refined(axis, origin, pitch, offset, q if d > 1 else q[:, 0], s, cov, scale)
 
 
-def _std(family, jac, r, n_global):
-    w = 1.0 / (1.0 + (r / _SCALE) ** 2)
-    # residuals are in units of the stated noise; a robust scale corrects a wrong statement
-    scale = max((1.4826 * float(np.median(np.abs(r)))) ** 2, 1e-12)
-    cov = np.linalg.pinv(jac.T @ (w[:, None] * jac)) * scale
-    var = np.diag(cov)
-    std = {"axis_deg": float(np.degrees(np.sqrt(max(var[0] + var[1], 0.0))))}
-    if family != "prismatic":
-        std["origin_m"] = float(np.sqrt(max(var[2] + var[3], 0.0)))
-    if family == "screw":
-        std["pitch"] = float(np.sqrt(max(var[4], 0.0)))
-    return std
+def _covariance(r, jac, s, k, d) -> tuple[np.ndarray, float]:
+    """Gauss–Newton covariance of the parameters on the inliers, joint values eliminated,
+    scaled by the inliers' residual variance."""
+    inl = s < TRUNCATION
+    n = int(inl.sum())
+    dof = 6 * n - k - d * n
+    if dof <= 0:
+        return np.full((k, k), np.inf), np.inf
+    a, b, c, _, _ = _blocks(r[inl], jac[inl], np.ones(n), k)
+    bc = b @ np.linalg.pinv(c)
+    schur = a - bc.transpose(1, 0, 2).reshape(k, -1) @ b.transpose(0, 2, 1).reshape(-1, k)
+    scale = float(s[inl].sum() / dof)
+    return np.linalg.pinv(schur) * scale, scale
+
+
+def _planar_values(axis: np.ndarray, ref: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(x, y, θ) re-expressed in the plane axes of the final normal (PlanarJoint's)."""
+    u = ref - (ref @ axis) * axis
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    p = q[:, :1] * u + q[:, 1:2] * v
+    e1, e2 = basis(axis)
+    return np.stack([p @ e1, p @ e2, q[:, 2]], axis=1)

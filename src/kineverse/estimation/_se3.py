@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["angles", "basis", "rodrigues", "screw_poses", "vee"]
+__all__ = ["angles", "basis", "reference", "rodrigues", "screw_poses", "vee"]
 
 
 def rodrigues(axis: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -34,9 +34,15 @@ def angles(r: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
 
 
+def reference(axis: np.ndarray) -> np.ndarray:
+    """The coordinate axis :func:`basis` projects into the plane normal to ``axis``."""
+    return np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+
+
 def basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors completing ``axis`` to a right-handed orthonormal basis."""
-    e = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    """Two unit vectors completing ``axis`` to a right-handed orthonormal basis (the
+    plane axes of :class:`~kineverse.kinematics.PlanarJoint` for that normal)."""
+    e = reference(axis)
     u = e - (e @ axis) * axis
     u /= np.linalg.norm(u)
     return u, _cross(axis, u)
