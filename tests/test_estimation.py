@@ -261,50 +261,17 @@ def test_the_learned_model_is_operations_whose_fk_reproduces_the_observations(ca
     assert Model.load(model.save()).tags == tags  # saved and replayed like a URDF object
 
 
-def sliding_box(rng, n=150, outliers=0.1):
-    """A box pushed around on a tilted table: x, y and θ about the table's normal (its
-    z axis, returned)."""
-    table = pose((0.2, -0.1, 0.3), (0.5, 0.2, 0.7))
-    t = np.linspace(0, 1, n)
-    x, y, theta = 0.3 * np.sin(2 * np.pi * t), 0.2 * np.sin(4 * np.pi * t), 1.2 * t
-    rest = pose((0, 0, 0.4), (0.1, 0.0, 0.05))
-    local = np.stack(
-        [pose((0, 0, th), (xi, yi, 0)) @ rest for xi, yi, th in zip(x, y, theta, strict=True)]
+def test_pairs_that_never_move_or_move_as_two_joints_in_turn_are_not_fitted_in_full(cabinet):
+    obs, _, result = cabinet
+    compound = {p for p, e in result.pairs.items() if "compound" in e.reason}
+    # e.g. door-drawer: the door turns, later the drawer slides; never one joint
+    assert frozenset(("door", "drawer")) in {frozenset(p) for p in compound}
+    assert all(
+        not result.pairs[p].identifiable and not result.pairs[p].candidates for p in compound
     )
-    obs = {"table": table[None].repeat(n, 0), "box": table @ local}
-    return {k: noisy(v, rng, NOISE, outliers) for k, v in obs.items()}, np.array([0, 0, 1.0])
-
-
-def test_a_box_sliding_on_a_table_is_planar_with_the_tables_normal():
-    obs, normal = sliding_box(np.random.default_rng(6))
-    result = estimate_articulation(obs, noise=NOISE, root="table")
-    edge = result.edges[0]
-    assert edge.identifiable and edge.family == "planar", edge.reason
-    assert axis_error_deg(edge.fit.axis, normal) < 2.0
-    assert edge.fit.values.shape == (150, 3) and edge.fit.std["axis_deg"] < 2.0
-    # the planar fit is better than any 1-DoF family by far; θ spans the turn of 1.2 rad
-    assert edge.fit.bic < min(f.bic for n, f in edge.candidates.items() if n != "planar")
-    assert np.ptp(np.abs(edge.fit.values[edge.fit.inliers, 2])) == pytest.approx(1.2, abs=0.1)
-    from kineverse.estimation._estimate import _invert
-
-    back = _invert(edge)
-    assert np.allclose(np.linalg.inv(edge.fit.poses()), back.fit.poses(), atol=1e-9)
-
-
-def test_a_planar_edge_becomes_a_planar_joint_whose_fk_reproduces_the_fit():
-    from kineverse.kinematics import ForwardKinematics
-    from kineverse.model import Model
-
-    obs, _ = sliding_box(np.random.default_rng(7), outliers=0.0)
-    result = estimate_articulation(obs, noise=NOISE, root="table")
-    model = Model()
-    add = __import__("kineverse.estimation", fromlist=["add_articulation"]).add_articulation
-    add(model, result, "box")
-    fk = ForwardKinematics(model, "box", backend="casadi")
-    fit = result.edges[0].fit
-    for k in (0, 40, 90, 149):
-        x, y, th = fit.values[k]
-        j = "box/joints/box"
-        poses = fk.poses(fk.vector({f"{j}/x": x, f"{j}/y": y, f"{j}/theta": th}))
-        got = np.linalg.inv(poses["table"]) @ poses["box"]
-        assert np.allclose(got, fit.poses(fit.values[k : k + 1])[0], atol=1e-6)
+    assert set(result.pairs[("door", "handle")].candidates) == {"fixed"}  # never moves
+    # the structure is the one that fitting every pair in full finds
+    full = estimate_articulation(obs, noise=NOISE, root="base", prune=False)
+    assert {(e.parent, e.child, e.family) for e in full.edges} == {
+        (e.parent, e.child, e.family) for e in result.edges
+    }

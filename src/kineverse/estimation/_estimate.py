@@ -14,6 +14,7 @@ from ..errors import EstimationError
 from ._consensus import values
 from ._families import FAMILIES, TRUNCATION, FamilyFit, Noise, chi2, errors, fit_family
 from ._observations import relative_poses, validate_observations
+from ._pairs import compound_pairs, moving
 
 __all__ = ["Articulation", "Edge", "estimate_articulation"]
 
@@ -83,10 +84,20 @@ def _doubt(fit: FamilyFit, noise: Noise) -> str:
 
 
 def _select(
-    parent: str, child: str, rel: np.ndarray, families: Sequence[str], noise: Noise
+    parent: str,
+    child: str,
+    rel: np.ndarray,
+    families: Sequence[str],
+    noise: Noise,
+    fixed: FamilyFit | None = None,
 ) -> Edge:
-    noise = pair_noise(noise, rel)
-    fits = {f: fit for f in families if (fit := fit_family(f, rel, noise)) is not None}
+    """The best identifiable family of a pair (``noise``: the pair's, ``fixed``: its
+    fixed fit if already made)."""
+    fits = {}
+    for family in families:
+        fit = fixed if family == "fixed" and fixed is not None else fit_family(family, rel, noise)
+        if fit is not None:
+            fits[family] = fit
     if not fits:
         return Edge(parent, child, None, {}, False, "no family shows enough motion to fit")
     best = min(fits.values(), key=lambda f: f.bic)
@@ -155,6 +166,46 @@ def _spanning_tree(
     return chosen
 
 
+def _pair_edges(
+    poses: Mapping[str, np.ndarray],
+    families: Sequence[str],
+    noise: Noise,
+    prune: bool,
+    progress: bool,
+) -> dict[tuple[str, str], Edge]:
+    """Every pair's edge; with ``prune``, still pairs get only the fixed family and
+    compound pairs none (:mod:`._pairs`)."""
+    parts = tuple(poses)
+    rels, noises, fixed, masks = {}, {}, {}, {}
+    for a, b in combinations(parts, 2):
+        rel = relative_poses(poses[a], poses[b])
+        rels[(a, b)], noises[(a, b)] = rel, pair_noise(noise, rel)
+        if prune:
+            still = fit_family("fixed", rel, noises[(a, b)])
+            assert still is not None  # the fixed family always fits
+            fixed[(a, b)], masks[(a, b)] = still, moving(rel, still.offset, noises[(a, b)])
+    compound = compound_pairs(parts, masks, _MIN_MOVING) if prune else {}
+    todo: Iterable[tuple[str, str]] = rels
+    if progress:
+        from tqdm import tqdm  # the "progress" extra
+
+        todo = tqdm(rels, desc="fitting pairs", unit="pair")
+    pairs = {}
+    for a, b in todo:
+        if (a, b) in compound:
+            pairs[(a, b)] = Edge(a, b, None, {}, False, compound[(a, b)])
+            continue
+        chosen = families
+        if prune and masks[(a, b)].sum() < _MIN_MOVING:
+            chosen = tuple(f for f in families if f == "fixed")
+            if not chosen:
+                reason = f"{a} -> {b}: no significant motion (beyond the noise)"
+                pairs[(a, b)] = Edge(a, b, None, {}, False, reason)
+                continue
+        pairs[(a, b)] = _select(a, b, rels[(a, b)], chosen, noises[(a, b)], fixed.get((a, b)))
+    return pairs
+
+
 def estimate_articulation(
     observations: Mapping[str, Any],
     families: Iterable[str] = FAMILIES,
@@ -162,11 +213,14 @@ def estimate_articulation(
     root: str | None = None,
     noise: Noise | None = None,
     timestamps: Any = None,
+    prune: bool = True,
+    progress: bool = False,
 ) -> Articulation:
     """Estimate how observed parts move relative to each other.
 
     Every pair of parts gets every family fitted to its relative poses (sample consensus,
-    then robust least squares), the family of the lowest BIC selected; the structure is
+    then robust least squares), the family of the lowest BIC selected (an edge that no
+    family identifies is reported as such, with the reason); the structure is
     the minimum spanning tree over the pairs weighted by their selected BIC, directed
     away from ``root``.
 
@@ -177,7 +231,12 @@ def estimate_articulation(
         root: the part at the tree's root (default: the first part).
         noise: each observed pose's noise, in the part's own frame (default
             :class:`Noise`\\ ()); a pair's noise follows by :func:`pair_noise`.
-        timestamps: optional times of the observations (checked: strictly increasing).
+        timestamps: optional times of the observations (checked: strictly increasing),
+            or a mapping part → its times (checked: the same for every part).
+        prune: skip the full fitting of pairs that never move (fixed) and of pairs whose
+            motion is two other pairs' motions at different times (see
+            :mod:`kineverse.estimation._pairs`); needs the observations in time order.
+        progress: show a progress bar over the pairs (tqdm, extra ``progress``).
 
     Returns:
         The structure; an edge that nothing explains has ``identifiable`` False.
@@ -202,9 +261,7 @@ def estimate_articulation(
         raise EstimationError(
             f"root {root!r} is not an observed part: {', '.join(parts)}", part=root
         )
-    pairs: dict[tuple[str, str], Edge] = {}
-    for a, b in combinations(parts, 2):
-        pairs[(a, b)] = _select(a, b, relative_poses(poses[a], poses[b]), families, noise)
+    pairs = _pair_edges(poses, families, noise, prune, progress)
     tree = _spanning_tree(parts, pairs)
     edges, reached, frontier = [], {root}, [root]
     while frontier:

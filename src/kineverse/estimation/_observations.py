@@ -96,12 +96,13 @@ def validate_observations(
 
     Args:
         observations: part name → poses (see :func:`as_poses`); at least two parts.
-        timestamps: optional (n,) times of the observations, strictly increasing.
+        timestamps: optional (n,) times of the observations, strictly increasing, or a
+            mapping part → its times (then every part's must agree to 1 µs).
 
     Raises:
         EstimationError: fewer than two parts or than :data:`MIN_OBSERVATIONS`
-            observations, unequal lengths, timestamps not strictly increasing, or any
-            pose :func:`as_poses` rejects.
+            observations, unequal lengths, timestamps not strictly increasing or
+            (per part) not the same for every part, or any pose :func:`as_poses` rejects.
     """
     if not isinstance(observations, Mapping) or len(observations) < 2:
         raise EstimationError("observations must map at least two part names to their poses")
@@ -117,13 +118,52 @@ def validate_observations(
         raise EstimationError(
             f"{n} observations per part are too few: at least {MIN_OBSERVATIONS} are needed"
         )
+    if isinstance(timestamps, Mapping):
+        _same_times(timestamps, poses)
+        timestamps = next(iter(timestamps.values()))
     if timestamps is not None:
-        t = np.asarray(timestamps, dtype=float).reshape(-1)
-        if len(t) != n or not np.isfinite(t).all() or (np.diff(t) <= 0).any():
+        t = _times(timestamps, n)
+        if t is None:
             raise EstimationError(
                 f"timestamps must be {n} finite, strictly increasing times (one per observation)"
             )
     return poses
+
+
+def _times(value: Any, n: int) -> np.ndarray | None:
+    try:
+        t = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return None
+    if len(t) != n or not np.isfinite(t).all() or (np.diff(t) <= 0).any():
+        return None
+    return t
+
+
+def _same_times(stamps: Mapping[str, Any], poses: Mapping[str, np.ndarray]) -> None:
+    """Per-part timestamps must cover the same parts and agree (to 1 µs)."""
+    if set(map(str, stamps)) != set(poses):
+        raise EstimationError(
+            "per-part timestamps must name exactly the observed parts: "
+            f"got {sorted(map(str, stamps))}, observed {sorted(poses)}"
+        )
+    first_name = next(iter(stamps))
+    first = _times(stamps[first_name], len(poses[str(first_name)]))
+    for name, value in stamps.items():
+        t = _times(value, len(poses[str(name)]))
+        if t is None:
+            raise EstimationError(
+                f"part {name!r}: timestamps must be one finite, strictly increasing time per "
+                "observation",
+                part=str(name),
+            )
+        if first is not None and len(t) == len(first) and np.abs(t - first).max() > 1e-6:
+            k = int(np.argmax(np.abs(t - first) > 1e-6))
+            raise EstimationError(
+                f"part {name!r} was observed at other times than {first_name!r} (step {k}: "
+                f"{t[k]:.6f} vs {first[k]:.6f} s): resample the parts onto common time steps",
+                part=str(name),
+            )
 
 
 def relative_poses(parent: np.ndarray, child: np.ndarray) -> np.ndarray:
