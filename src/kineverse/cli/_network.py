@@ -153,14 +153,22 @@ def run_save(args: argparse.Namespace) -> int:
 
 
 def run_load(args: argparse.Namespace) -> int:
-    from ..model import Append, Model, read_json
+    from ..model import Append, Model, prefix_document, read_json
 
     try:
         doc = read_json(FilePath(args.file).read_bytes())  # typed errors, also for nesting
     except OSError as exc:
         raise KineverseError(f"cannot read {args.file}: {exc}") from None
+    if args.keep and not args.prefix:
+        raise KineverseError("--keep only applies with --prefix NAME")
+    if args.prefix:
+        doc = prefix_document(doc, args.prefix, keep=args.keep or ["world"])
     local = Model.load(doc)  # validates (types, sequence) before anything is sent
     with _Client(args) as client:
+        if args.prefix and client.has(args.prefix):
+            raise KineverseError(
+                f"the server already has {args.prefix}: load under another --prefix"
+            )
         server = Model.load(client.query(client.keys.history, {})["model"])
         existing = dict(server.operations)
         changes, reused = [], []
@@ -172,8 +180,8 @@ def run_load(args: argparse.Namespace) -> int:
             else:
                 raise KineverseError(
                     f"the server already has an operation tagged {tag!r} that differs from "
-                    f"the one in {args.file}; remove it there first or rename the object in "
-                    f"the file (upload a URDF with --prefix)"
+                    f"the one in {args.file}; remove it there first or load the file under a "
+                    f"prefix (--prefix NAME)"
                 )
         version = client.submit(changes) if changes else client.version
     summary = {"operations": len(changes), "reused": reused, "version": version}
@@ -306,9 +314,24 @@ def add_commands(commands: Any) -> None:
         "load",
         help="append a saved model's operations to a server",
         description="Validate a kineverse.model document locally, then submit its "
-        "operations as one atomic batch.",
+        "operations as one atomic batch. Operations the server already has (identical, "
+        "same tag) are reused. With --prefix every path, joint variable and tag moves "
+        "under PREFIX (fetch/joints/x -> PREFIX/fetch/joints/x), except the --keep paths, "
+        "so a second copy of a saved robot can join the same world.",
     )
     load.add_argument("file", help="a file written by 'kineverse save' or Model.save()")
+    load.add_argument(
+        "--prefix",
+        default=None,
+        help="load a renamed copy under this path (e.g. robot2)",
+    )
+    load.add_argument(
+        "--keep",
+        action="append",
+        default=None,
+        metavar="PATH",
+        help="with --prefix: a path that is shared, not renamed (repeatable; default: world)",
+    )
     _connection(load)
     load.set_defaults(run=run_load)
 

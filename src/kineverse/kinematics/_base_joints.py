@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from .. import math as km
-from ..model import DEFAULT_REGISTRY, Constraint
+from ..model import DEFAULT_REGISTRY, PATH_METADATA, Constraint
 from ._joints import Joint
 
 __all__ = ["DiffDriveJoint", "OmniBaseJoint"]
@@ -57,7 +57,7 @@ class DiffDriveJoint(Joint):
     wheel_radius: float = 0.05
     wheel_separation: float = 0.4
     wheel_speed: float | None = None
-    wheel_joints: tuple[str, str] | None = None
+    wheel_joints: tuple[str, str] | None = field(default=None, metadata=PATH_METADATA)
 
     def __post_init__(self) -> None:
         if self.wheel_joints is not None:

@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import math as km
 from ..errors import KineverseError
-from ..model import DEFAULT_REGISTRY, Constraint, Path
+from ..model import DEFAULT_REGISTRY, PATH_METADATA, Constraint, Path
 
 __all__ = [
     "BallJoint",
@@ -54,7 +54,7 @@ class Limits:
 class Mimic:
     """This joint's position is ``multiplier · q(joint) + offset`` (``joint``: its path)."""
 
-    joint: str
+    joint: str = field(metadata=PATH_METADATA)
     multiplier: float = 1.0
     offset: float = 0.0
 
@@ -72,7 +72,7 @@ class Joint:
     """Base of all joints: ``name`` (its model path, also its DoF name), the ``parent`` and
     ``child`` frame paths and ``origin`` = T_parent_joint (a 4×4 array)."""
 
-    name: str
+    name: str = field(metadata=PATH_METADATA)
     parent: Path
     child: Path
     origin: Any = field(default_factory=lambda: np.eye(4))

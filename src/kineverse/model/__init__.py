@@ -34,6 +34,8 @@ from ._path import PathLike as PathLike
 from ._path import escape_part as escape_part
 from ._path import is_part as is_part
 from ._path import unescape_part as unescape_part
+from ._prefix import PATH_METADATA as PATH_METADATA
+from ._prefix import prefix_document as prefix_document
 from ._registry import DEFAULT_REGISTRY as DEFAULT_REGISTRY
 from ._registry import Registry as Registry
 from ._tree import MISSING as MISSING
