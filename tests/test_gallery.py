@@ -1,5 +1,6 @@
 """The gallery of Table 4.1: every example builds, passes its defining check and draws."""
 
+import numpy as np
 import pytest
 
 from kineverse.cli import main as cli
@@ -33,3 +34,19 @@ def test_demo_gallery_writes_pictures_and_the_table(tmp_path, capsys):
     table = (tmp_path / "table_4_1.md").read_text()
     assert "kinematic loop (four-bar) | ✗ | ✗ | ✓" in table
     assert (tmp_path / "crank_slider.png").exists()
+
+
+@pytest.mark.parametrize("lift, turn", [(0.0, 0.0), (0.4, 0.3), (0.6, -0.8)])
+def test_the_faucets_handle_sits_on_its_base_at_every_lever_position(lift, turn):
+    model, state, _ = gallery.faucet()
+    values = {s: {"faucet/lift": lift, "faucet/turn": turn}[s.dof] for s in state}
+    meshes = {}
+    for link in ("base", "handle"):
+        body = model.get(f"faucet/links/{link}")
+        vertices, _ = gallery._mesh(body.visuals[0].geometry.filename)
+        pose = gallery._numeric(body.pose, values)
+        meshes[link] = vertices @ pose[:3, :3].T + pose[:3, 3]
+    gaps = np.linalg.norm(meshes["handle"][:, None] - meshes["base"][None], axis=2)
+    assert gaps.min() < 0.005  # [m] touching, not floating beside the base
+    # on top: at full lift the back of its cap dips 2 cm into the column, no further
+    assert meshes["handle"][:, 2].min() > meshes["base"][:, 2].max() - 0.025

@@ -28,9 +28,15 @@ def _point(model: Model, path: str, state: dict) -> np.ndarray:
 def faucet(ax: Any, model: Model, state: dict) -> str:
     flow = float(_value(model.get("faucet/flow"), state).reshape(-1)[0])
     temperature = float(_value(model.get("faucet/temperature"), state).reshape(-1)[0])
-    spout = _point(model, "faucet/links/base", state) + np.array([0.06, 0.0, 0.12])
-    ax.quiver(*spout, 0, 0, -0.1 * max(flow, 0.05), color="tab:cyan", linewidth=2)
-    return f"flow {100 * flow:.0f} %, temperature {temperature:.1f} °C"
+    from .gallery import _draw_visuals
+
+    handle = model.get("faucet/links/handle")  # in colour: grey on grey hid it in the base
+    _draw_visuals(ax, handle, _value(handle.pose, state).astype(float), color="tab:red", alpha=0.8)
+    ax.view_init(elev=20, azim=-30)  # the spout and the lever from the side
+    spout = _point(model, "faucet/links/base", state) + np.array([0.0, -0.115, 0.08])  # tip
+    ax.quiver(*spout, 0, 0, -0.08 * max(flow, 0.05), color="tab:cyan", linewidth=2)
+    reading = f"flow {100 * flow:.0f} %, {temperature:.1f} °C"
+    return f"red: handle (lift: flow, turn: temperature)\n{reading}"
 
 
 def four_bar(ax: Any, model: Model, state: dict) -> str:

@@ -427,10 +427,9 @@ def faucet() -> tuple[Model, dict, Callable[[], bool]]:
             "faucet/links/handle",
             RigidBody(
                 parent=Path("faucet/links/base"),
-                pose=km.translation(0, 0, 0.1)
-                @ km.rotation_z(turn)
-                @ km.rotation_y(-lift)
-                @ km.translation(0.08, 0, 0),
+                # on top of the base's column (the thesis' T(0, -0.006, 0.118)); the
+                # lever points along -y, above the spout: lifting it turns about x
+                pose=km.translation(0, -0.006, 0.118) @ km.rotation_z(turn) @ km.rotation_x(-lift),
                 visuals=_looks("faucet_handle.obj"),
             ),
         ),
