@@ -86,3 +86,23 @@ def test_documentation_examples_run(doc, monkeypatch):
 def test_py_typed_marker_is_shipped():
     spec = importlib.util.find_spec("kineverse")
     assert (pathlib.Path(spec.origin).parent / "py.typed").exists()
+
+
+def test_recording_a_run_imports_no_network_layer(tmp_path):
+    code = (
+        "import sys\n"
+        "import kineverse.math as km\n"
+        "from kineverse import assets\n"
+        "from kineverse.interop.mcap import write_recording\n"
+        "from kineverse.kinematics import load_urdf\n"
+        "from kineverse.model import Model\n"
+        "m = Model(); load_urdf(m, assets.urdf('testbot'), prefix='bot')\n"
+        "q = km.Position('bot/joints/elbow_joint')\n"
+        f"out = {str(tmp_path / 'run.mcap')!r}\n"
+        "write_recording(out, m, [(0.0, {q: 0.1}), (0.1, {q: 0.2})])\n"
+        "bad = [m for m in ('zenoh', 'kineverse.network') if m in sys.modules]\n"
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert (tmp_path / "run.mcap").stat().st_size > 0

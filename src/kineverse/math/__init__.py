@@ -54,6 +54,8 @@ from ._logic import logic_and as logic_and
 from ._logic import logic_not as logic_not
 from ._logic import logic_or as logic_or
 from ._logic import lt as lt
+from ._poses import matrices_from_poses as matrices_from_poses
+from ._poses import poses_from_matrices as poses_from_matrices
 from ._pretty import Gradient as Gradient
 from ._pretty import pretty as pretty
 from ._serialize import MAX_DEPTH as MAX_DEPTH

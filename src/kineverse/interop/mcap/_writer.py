@@ -144,9 +144,7 @@ class McapRecorder:
 
 
 def _rows(T: np.ndarray) -> np.ndarray:
-    from ...network import poses_from_matrices
-
-    return poses_from_matrices(T)
+    return km.poses_from_matrices(T)
 
 
 def write_recording(
