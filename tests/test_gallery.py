@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from kineverse.cli import main as cli
-from kineverse.demos import gallery
+from kineverse.demos import _gallery_draw, gallery
 
 
 @pytest.mark.parametrize("example", gallery.EXAMPLES, ids=lambda e: e.name)
@@ -43,8 +43,8 @@ def test_the_faucets_handle_sits_on_its_base_at_every_lever_position(lift, turn)
     meshes = {}
     for link in ("base", "handle"):
         body = model.get(f"faucet/links/{link}")
-        vertices, _ = gallery._mesh(body.visuals[0].geometry.filename)
-        pose = gallery._numeric(body.pose, values)
+        vertices, _ = _gallery_draw.mesh_arrays(body.visuals[0].geometry.filename)
+        pose = _gallery_draw.numeric(body.pose, values)
         meshes[link] = vertices @ pose[:3, :3].T + pose[:3, 3]
     gaps = np.linalg.norm(meshes["handle"][:, None] - meshes["base"][None], axis=2)
     assert gaps.min() < 0.005  # [m] touching, not floating beside the base

@@ -28,10 +28,10 @@ def _point(model: Model, path: str, state: dict) -> np.ndarray:
 def faucet(ax: Any, model: Model, state: dict) -> str:
     flow = float(_value(model.get("faucet/flow"), state).reshape(-1)[0])
     temperature = float(_value(model.get("faucet/temperature"), state).reshape(-1)[0])
-    from .gallery import _draw_visuals
+    from ._gallery_draw import draw_visuals
 
     handle = model.get("faucet/links/handle")  # in colour: grey on grey hid it in the base
-    _draw_visuals(ax, handle, _value(handle.pose, state).astype(float), color="tab:red", alpha=0.8)
+    draw_visuals(ax, handle, _value(handle.pose, state).astype(float), color="tab:red", alpha=0.8)
     ax.view_init(elev=20, azim=-30)  # the spout and the lever from the side
     spout = _point(model, "faucet/links/base", state) + np.array([0.0, -0.115, 0.08])  # tip
     ax.quiver(*spout, 0, 0, -0.08 * max(flow, 0.05), color="tab:cyan", linewidth=2)
@@ -79,11 +79,11 @@ def platform(ax: Any, model: Model, state: dict) -> str:
 
 
 def fetch_diffdrive(ax: Any, model: Model, state: dict) -> str:
-    from .gallery import _draw_visuals
+    from ._gallery_draw import draw_visuals
 
     body = model.get("fetch/links/base_link")  # upstream lacks its visual mesh: draw the
     pose = _value(body.pose, state).astype(float)  # collision mesh in its place
-    _draw_visuals(ax, dataclasses.replace(body, visuals=body.collisions), pose, color="tab:blue")
+    draw_visuals(ax, dataclasses.replace(body, visuals=body.collisions), pose, color="tab:blue")
     base: DiffDriveJoint = model.get("fetch/joints/base")
     wl, wr, dt = 4.0, 6.0, 0.05
     r, track = base.wheel_radius, base.wheel_separation

@@ -9,8 +9,8 @@ import numpy as np
 
 from .. import math as km
 from ..kinematics import RigidBody, frames
+from ._gallery_draw import draw_visuals
 from ._pushing_world import World
-from .gallery import _draw_visuals
 
 
 def _pyplot() -> Any:
@@ -106,7 +106,7 @@ def four_frames(world: World, run: Any, out: FilePath) -> FilePath:
                 if p in target_bodies
                 else ("tab:blue" if str(p).startswith(str(world.prefix)) else "tab:gray")
             )
-            _draw_visuals(
+            draw_visuals(
                 ax,
                 body,
                 np.asarray(T, dtype=float),
