@@ -103,3 +103,27 @@ def test_the_command_line_knows_the_same_robots_as_the_scenario():
     from kineverse.cli._kitchen import ROBOTS as CLI_ROBOTS
 
     assert CLI_ROBOTS == ROBOTS
+
+
+def test_apps_import_no_demos_and_the_pushing_demo_needs_no_simulator():
+    import pathlib
+    import re
+    import subprocess
+    import sys
+
+    apps = pathlib.Path(__file__).resolve().parents[1] / "src" / "kineverse" / "apps"
+    for path in apps.glob("*.py"):
+        assert not re.search(r"from \.\.demos|kineverse\.demos", path.read_text()), path
+    code = (
+        "import sys, kineverse.demos.pushing, kineverse.apps; "
+        "sys.exit(1 if 'kineverse.sim' in sys.modules else 0)"
+    )
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_the_pr2_model_comes_from_example_robot_data():
+    from kineverse import assets
+
+    assert assets.urdf("pr2").name == "pr2.urdf" and assets.urdf("pr2").is_file()
+    with pytest.raises(KineverseError, match="pr2"):
+        assets.urdf("pr3")

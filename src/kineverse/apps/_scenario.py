@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 from .. import assets
-from ..demos._pushing_world import LINKS, TUCKED, _pr2_urdf
+from .. import math as km
 from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, Frame, OmniBaseJoint, find_wheels, insert_joint, load_urdf
 from ..model import Append, Create, Model, Path
@@ -17,6 +18,36 @@ __all__ = ["KITCHEN", "ROBOTS", "RobotSetup", "robot_setup", "scenario_model"]
 
 KITCHEN = "iai_kitchen"
 ROBOTS = ("pr2", "fetch", "fetch-omni")
+
+#: tucked arms (experiments.md §6.3), by URDF joint name
+_TUCKED = {
+    "pr2": {
+        "l_elbow_flex_joint": -2.1213,
+        "r_elbow_flex_joint": -2.1213,
+        "l_shoulder_lift_joint": 1.2963,
+        "r_shoulder_lift_joint": 1.2963,
+        "l_wrist_flex_joint": -1.05,
+        "r_wrist_flex_joint": -1.05,
+        "torso_lift_joint": 0.16825,
+    },
+    "fetch": {
+        "torso_lift_joint": 0.2,
+        "shoulder_pan_joint": 1.32,
+        "shoulder_lift_joint": 1.4,
+        "upperarm_roll_joint": -0.2,
+        "elbow_flex_joint": 1.72,
+        "forearm_roll_joint": 0.0,
+        "wrist_flex_joint": 1.66,
+        "wrist_roll_joint": 0.0,
+    },
+}
+
+#: contact link, camera link and its view axis (PR2: head_plate_frame's +x stands in
+#: for the thesis' head_mount_link, which example-robot-data's PR2 does not have)
+_LINKS = {
+    "pr2": ("r_gripper_r_finger_tip_link", "head_plate_frame", (1.0, 0.0, 0.0)),
+    "fetch": ("gripper_link", "head_camera_link", (1.0, 0.0, 0.0)),
+}
 
 
 @dataclass(frozen=True)
@@ -38,14 +69,40 @@ class RobotSetup:
     def base(self) -> str:
         return f"{self.prefix}/joints/base"
 
+    def pushing_controller(
+        self, model: Model, scene: Any, target: str, *, goal: float, backend: Any = "c"
+    ) -> Any:
+        """A :class:`~kineverse.motion.PushingController` that drives the DoF ``target``
+        to ``goal`` with this robot's pushing link, looking at it with its camera, for a
+        closed loop at 50 Hz on measured robot states and a tracked (lagging, noisy)
+        ``target``: the robot follows its push (``follow_rate`` 1/s) and its touch
+        corrects the tracked value (``contact_correction``)."""
+        from ..motion import PushingController
+
+        return PushingController(
+            model,
+            scene,
+            robot=self.prefix,
+            contact_link=f"{self.prefix}/links/{self.contact_link}",
+            target=km.Position(target),
+            goal=goal,
+            base=self.base,
+            camera=f"{self.prefix}/links/{self.camera}",
+            camera_axis=self.camera_axis,
+            follow_rate=1.0,
+            contact_correction=True,
+            backend=backend,
+            dt=0.02,
+        )
+
 
 def robot_setup(robot: str) -> RobotSetup:
     """``pr2`` (omni base), ``fetch`` (differential drive) or ``fetch-omni``."""
     if robot not in ROBOTS:
         raise KineverseError(f"unknown robot {robot!r}; choose one of {', '.join(ROBOTS)}")
     name = "pr2" if robot == "pr2" else "fetch"
-    link, camera, axis = LINKS[name]
-    rest = {k: v for k, v in TUCKED[name].items()}
+    link, camera, axis = _LINKS[name]
+    rest = {k: v for k, v in _TUCKED[name].items()}
     kind = "diff-drive" if robot == "fetch" else "omni"
     return RobotSetup(name, name, kind, link, camera, axis, rest)
 
@@ -61,7 +118,7 @@ def scenario_model(robot: str) -> Model:
         load_urdf(
             model, assets.urdf("iai_kitchen"), prefix=KITCHEN, copy_visuals_to_collisions=True
         )
-        urdf = _pr2_urdf() if setup.name == "pr2" else assets.urdf("fetch")
+        urdf = assets.urdf("pr2" if setup.name == "pr2" else "fetch")
         prefix = load_urdf(model, urdf, prefix=setup.prefix)
     root = prefix / "links" / model.get(prefix).root
     joint: OmniBaseJoint | DiffDriveJoint

@@ -8,6 +8,7 @@ import json
 import threading
 import time
 import warnings
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -17,11 +18,15 @@ from ..errors import KineverseError, QPError
 from ..model import Path
 from ..network import PROTOCOL_VERSION, OperationsClient
 from ..sim import SimKeys, command_message, read_state
-from ._idle import IdleController
+from ._idle import IdleController, position_limits, robot_positions
 from ._monitor import OpenMonitor
 from ._scenario import RobotSetup
 
 __all__ = ["TidyBehaviour"]
+
+
+def _clip(value: float, bounds: tuple[float, float] | None) -> float:
+    return value if bounds is None else float(np.clip(value, *bounds))
 
 
 def _wait(mirror: OperationsClient, paths: list[str], timeout: float) -> None:
@@ -43,7 +48,11 @@ class TidyBehaviour:
     Events (open, trigger, closed, gave up, failed) and statistics go to ``…/tidy/status``;
     ``monitor`` holds :class:`OpenMonitor` options (thresholds, confidence, hold time).
     With ``prepare`` every DoF's pushing controller is built before the behaviour starts
-    (else at a DoF's first trigger, which then waits for its compilation).
+    (else at a DoF's first trigger, which then waits for its compilation). A push drives
+    its part ``push_past`` beyond the closed limit (against the stop); it ends closed,
+    after ``push_timeout`` s ("gave up") or after ``fail_after`` s of failed solves
+    ("failed"), and a part that gave up or failed is tried again after the other open
+    ones. :meth:`stats` holds the loop's figures (commands, dropped states, times).
     """
 
     def __init__(
@@ -55,6 +64,8 @@ class TidyBehaviour:
         object: str = "iai_kitchen",
         monitor: dict[str, float] | None = None,
         push_timeout: float = 60.0,
+        push_past: float = 0.05,
+        fail_after: float = 1.0,
         timeout: float = 10.0,
         backend: Any = "c",
         prepare: bool = False,
@@ -63,7 +74,7 @@ class TidyBehaviour:
 
         self.keys = SimKeys(world)
         self.setup, self.object = setup, Path(object)
-        self.push_timeout = push_timeout
+        self.push_timeout, self.push_past, self.fail_after = push_timeout, push_past, fail_after
         self.mirror = OperationsClient(session, world, timeout=max(timeout, 10.0))
         try:
             _wait(self.mirror, [setup.prefix, str(object)], timeout)
@@ -77,12 +88,10 @@ class TidyBehaviour:
             raise
         joints = self.model.get(self.object).joints.values()
         self.dofs = [s for j in joints for s in j.dofs()]
-        self._range = {  # a tracked value outside the limits is noise: clipped into them
-            s.dof: (j.limits.lower, j.limits.upper)
-            for j in joints
-            for s in j.dofs()
-            if getattr(j, "limits", None) is not None
-        }
+        # a tracked value outside the limits is noise, a measured joint beyond them was
+        # pushed there by a contact: both are clipped into the limits
+        self._range = position_limits(self.model, self.dofs)
+        self._robot_range = position_limits(self.model, robot_positions(self.model, setup))
         self.monitor = OpenMonitor([s.dof for s in self.dofs], **(monitor or {}))
         self._pushers: dict[str, Any] = {}
         self._building = threading.Lock()
@@ -91,6 +100,9 @@ class TidyBehaviour:
         self.tracked: dict[str, float] = {}
         self.target: str | None = None
         self._target_since = 0.0
+        self._failing_since: float | None = None
+        self._opened_at: dict[str, float] = {}
+        self._attempts: dict[str, int] = {}
         self.events: list[dict[str, Any]] = []
         self.solve_ms: list[float] = []
         self.commands = 0
@@ -98,7 +110,10 @@ class TidyBehaviour:
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self._pending: tuple[float, dict[str, float]] | None = None
+        self._pending: tuple[float, dict[str, float], float] | None = None
+        self.dropped = 0  # robot states a newer one replaced before they were answered
+        self._latency: deque[float] = deque(maxlen=5000)  # state arrival → tick [ms]
+        self._cycle: deque[float] = deque(maxlen=5000)  # tick → command sent [ms]
         name = setup.prefix.rsplit("/", 1)[-1]
         self._commands = session.declare_publisher(self.keys.commands(name))
         self._status = session.declare_publisher(f"{self.keys.root}/tidy/status")
@@ -117,7 +132,8 @@ class TidyBehaviour:
         stamp = float(doc.get("stamp", 0.0))
         if any(n.startswith(f"{self.setup.prefix}/") for n in values):
             with self._lock:
-                self._pending = (stamp, values)
+                self.dropped += self._pending is not None
+                self._pending = (stamp, values, time.perf_counter())
             self._wake.set()
         elif any(n.startswith(f"{self.object}/") for n in values):
             sd = dict(zip(values, doc.get("sigma") or [0.0] * len(values), strict=False))
@@ -125,6 +141,7 @@ class TidyBehaviour:
                 self.tracked.update(values)
                 for dof in self.monitor.update(stamp, values, sd):
                     if self.monitor.is_open(dof):
+                        self._opened_at[dof] = stamp
                         self._event("open", dof, stamp, values[dof], sd.get(dof, 0.0))
 
     def _event(self, kind: str, dof: str, stamp: float, q: float, sd: float = 0.0) -> None:
@@ -142,14 +159,17 @@ class TidyBehaviour:
                 pending, self._pending = self._pending, None
             if pending is None:
                 continue
-            stamp, values = pending
+            stamp, values, arrived = pending
+            begin = time.perf_counter()
+            self._latency.append((begin - arrived) * 1e3)
             try:
                 self._tick(stamp, values)
             except Exception as exc:  # keep serving; say what went wrong
                 warnings.warn(f"tidy: {type(exc).__name__}: {exc}", RuntimeWarning, stacklevel=1)
 
     def _tick(self, stamp: float, values: dict[str, float]) -> None:
-        self.robot = {km.Position(n): v for n, v in values.items()}
+        begin = time.perf_counter()
+        self.robot = {km.Position(n): _clip(v, self._robot_range.get(n)) for n, v in values.items()}
         dt = 0.02 if self._stamp is None else float(np.clip(stamp - self._stamp, 1e-3, 0.1))
         self._stamp = stamp
         with self._lock:
@@ -160,16 +180,7 @@ class TidyBehaviour:
             self._pusher(target).reset()
         start = time.perf_counter()
         if target is not None:
-            state = dict(self.robot)
-            q, (lo, hi) = tracked.get(target, 0.0), self._range.get(target, (None, None))
-            if lo is not None or hi is not None:
-                q = float(np.clip(q, lo, hi))
-            state[km.Position(target)] = q
-            try:
-                command = self._pusher(target).step(state, dt)
-            except QPError as exc:
-                self._finish("failed", target, stamp, tracked, str(exc))
-                command = self.idle.step(self.robot, stamp, dt)
+            command = self._push(target, stamp, dt, tracked)
         else:
             command = self.idle.step(self.robot, stamp, dt)
         solve_ms = (time.perf_counter() - start) * 1e3
@@ -177,12 +188,39 @@ class TidyBehaviour:
         prefix = f"{self.setup.prefix}/"
         out = {s.name: v for s, v in command.items() if s.dof.startswith(prefix)}
         self._commands.put(command_message(out, stamp=stamp, solve_ms=solve_ms))
+        self._cycle.append((time.perf_counter() - begin) * 1e3)
         self.commands += 1
         if self.commands % 50 == 0:
             self._status.put(json.dumps({"v": PROTOCOL_VERSION, **self.stats()}))
 
+    def _push(
+        self, target: str, stamp: float, dt: float, tracked: dict[str, float]
+    ) -> dict[km.Symbol, float]:
+        """One pushing command. A failed solve stops the robot for this cycle; failures
+        for ``fail_after`` s in a row end the push ("failed"). In contact, the value the
+        pusher corrected from touch goes to the monitor too (the robot feels the part)."""
+        pusher = self._pusher(target)
+        state = dict(self.robot)
+        state[km.Position(target)] = _clip(tracked.get(target, 0.0), self._range.get(target))
+        try:
+            command = pusher.step(state, dt)
+        except QPError as exc:
+            if self._failing_since is None:
+                self._failing_since = stamp
+            elif stamp - self._failing_since > self.fail_after:
+                with self._lock:
+                    self._finish("failed", target, stamp, tracked, str(exc))
+            return dict.fromkeys((c.symbol for c in pusher.controlled), 0.0)
+        self._failing_since = None
+        if pusher.last_correction:
+            felt = state[km.Position(target)] + pusher.last_correction
+            with self._lock:
+                self.monitor.update(stamp, {target: felt})
+        return command
+
     def _choose(self, stamp: float, tracked: dict[str, float]) -> bool:
-        """End the current push if it is over; pick the next target. True: a new one."""
+        """End the current push if it is over; pick the next target: the open DoF tried
+        least often, then the one open longest. True: a new one."""
         if self.target is not None:
             if not self.monitor.is_open(self.target):
                 self._finish("closed", self.target, stamp, tracked)
@@ -191,15 +229,22 @@ class TidyBehaviour:
         if self.target is None:
             candidates = self.monitor.open()
             if candidates:
-                self.target, self._target_since = candidates[0], stamp
+                key = {d: (self._attempts.get(d, 0), self._opened_at.get(d, 0.0), k)
+                       for k, d in enumerate(candidates)}  # fmt: skip
+                self.target, self._target_since = min(candidates, key=key.__getitem__), stamp
+                self._failing_since = None
                 self._event("trigger", self.target, stamp, tracked.get(self.target, 0.0))
                 return True
         return False
 
     def _finish(self, kind: str, dof: str, stamp: float, tracked: dict, why: str = "") -> None:
+        """End the push of ``dof``; one that gave up or failed stays open and is tried
+        again after the other open parts."""
         self._event(kind, dof, stamp, tracked.get(dof, 0.0))
-        if kind != "closed":
-            self.monitor.force_closed(dof)
+        if kind == "closed":
+            self._attempts.pop(dof, None)
+        else:
+            self._attempts[dof] = self._attempts.get(dof, 0) + 1
             if why:
                 warnings.warn(f"tidy: push of {dof} {kind}: {why}", RuntimeWarning, stacklevel=2)
         self.target = None
@@ -209,20 +254,10 @@ class TidyBehaviour:
             return self._pushers.get(dof) or self._build(dof)
 
     def _build(self, dof: str) -> Any:
-        from ..motion import PushingController
-
-        s = self.setup
-        found = self._pushers[dof] = PushingController(
-            self.model,
-            self.scene,
-            robot=s.prefix,
-            contact_link=f"{s.prefix}/links/{s.contact_link}",
-            target=km.Position(dof),
-            base=s.base,
-            camera=f"{s.prefix}/links/{s.camera}",
-            camera_axis=s.camera_axis,
-            backend=self.backend,
-            dt=0.02,
+        lower = self._range.get(dof, (0.0, 0.0))[0]  # pushed against the closed stop:
+        goal = lower - self.push_past  # it ends closed, not creeping towards it
+        found = self._pushers[dof] = self.setup.pushing_controller(
+            self.model, self.scene, dof, goal=goal, backend=self.backend
         )
         return found
 
@@ -238,10 +273,19 @@ class TidyBehaviour:
                 warnings.warn(f"tidy: cannot push {dof}: {exc}", RuntimeWarning, stacklevel=2)
 
     def stats(self) -> dict[str, Any]:
-        ms = np.array(self.solve_ms[-5000:]) if self.solve_ms else np.zeros(1)
+        """Commands sent, robot states dropped (a newer one came first), and p50/p99 [ms]
+        of the solve, of a state's wait for the loop and of the whole cycle."""
+
+        def p(values: Any) -> dict[str, float]:
+            ms = np.array(values) if len(values) else np.zeros(1)
+            return {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99))}
+
         return {
             "commands": self.commands,
-            "solve_ms": {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99))},
+            "dropped": self.dropped,
+            "solve_ms": p(self.solve_ms[-5000:]),
+            "latency_ms": p(self._latency),
+            "cycle_ms": p(self._cycle),
             "target": self.target,
             "triggers": sum(e["event"] == "trigger" for e in self.events),
         }

@@ -11,6 +11,9 @@ in ``ORIGIN.md``:
 * ``kineverse_experiment_world`` — the thesis' showcase URDFs and mechanism meshes (MIT).
 * ``kineverse`` — ``urdf/testbot.urdf`` and ``urdf/microwave.urdf`` (MIT).
 
+``urdf("pr2")`` is not shipped: it is example-robot-data's PR2, installed with the
+``robots`` extra (a :class:`~kineverse.errors.MissingExtraError` names it otherwise).
+
 >>> from kineverse import assets
 >>> (assets.path("iai_kitchen") / "urdf_obj" / "IAI_kitchen.urdf").is_file()
 True
@@ -18,9 +21,11 @@ True
 
 from __future__ import annotations
 
+import sysconfig
 from pathlib import Path as FilePath
 
-from ..errors import KineverseError
+from .._extras import install_hint
+from ..errors import KineverseError, MissingExtraError
 
 __all__ = ["ROOT", "names", "path", "urdf"]
 
@@ -49,9 +54,25 @@ def path(name: str) -> FilePath:
     return folder
 
 
+#: models of installed packages: name → (pip extra, package share folder, URDF in it)
+_INSTALLED = {"pr2": ("robots", "example-robot-data", "robots/pr2_description/urdf/pr2.urdf")}
+
+
 def urdf(name: str) -> FilePath:
-    """The URDF file of a shipped model: one of ``iai_kitchen``, ``fetch``, ``fetch_thesis``,
-    ``testbot``, ``microwave``."""
+    """The URDF file of a shipped model — ``iai_kitchen``, ``fetch``, ``fetch_thesis``,
+    ``testbot``, ``microwave`` — or of an installed one: ``pr2`` (example-robot-data)."""
+    if name in _INSTALLED:
+        extra, package, file = _INSTALLED[name]
+        share = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / package
+        if not (share / file).is_file():
+            raise MissingExtraError(
+                f"the {name} model comes from {package}, which is not installed: "
+                f"{install_hint(extra)}",
+                extra=extra,
+                modules=(package.replace("-", "_"),),
+            )
+        return share / file
     if name not in _URDFS:
-        raise KineverseError(f"no shipped model {name!r}; there are: {', '.join(sorted(_URDFS))}")
+        known = ", ".join(sorted([*_URDFS, *_INSTALLED]))
+        raise KineverseError(f"no shipped model {name!r}; there are: {known}")
     return ROOT / _URDFS[name]

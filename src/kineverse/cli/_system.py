@@ -257,7 +257,8 @@ def run_tidy(args: argparse.Namespace) -> int:
         monitor = {"open_above": args.open_above, "closed_below": args.closed_below,
                    "confidence": args.confidence, "hold": args.hold}  # fmt: skip
         return TidyBehaviour(session, args.world, setup, object=args.object, monitor=monitor,
-                             push_timeout=args.push_timeout, timeout=args.timeout,
+                             push_timeout=args.push_timeout, push_past=args.push_past,
+                             timeout=args.timeout,
                              prepare=args.prepare)  # fmt: skip
 
     session, node = _node(args, build)
@@ -307,6 +308,8 @@ def _add_tidy(commands: Any) -> None:
     p.add_argument("--confidence", type=float, default=2.0, help="z of q − zσ (default: 2)")
     p.add_argument("--hold", type=float, default=0.3, help="s a decision must hold (0.3)")
     p.add_argument("--push-timeout", type=float, default=60.0, help="s per push (default: 60)")
+    p.add_argument("--push-past", type=float, default=0.05,
+                   help="push this far past the closed limit (default: 0.05)")  # fmt: skip
     p.add_argument("--prepare", action="store_true",
                    help="build every DoF's pushing controller before starting (default: at "
                    "a DoF's first trigger)")  # fmt: skip

@@ -79,6 +79,7 @@ def metrics(rec: Recording, openings: Sequence[Opening]) -> dict[str, Any]:
         },
         "tracking_error": {"mean": round(float(err.mean()), 4), "max": round(max(worst), 4)},
         "parts": parts,
+        "tidy": {k: v for k, v in rec.tidy.items() if k not in ("v", "target")},
         "triggers": triggers,
         "false_trigger_events": false,
         "error_series": errors,

@@ -115,6 +115,7 @@ class Recording:
     commands: list[tuple[float, float]] = field(default_factory=list)  # stamp, solve ms
     events: list[dict[str, Any]] = field(default_factory=list)
     robot: list[tuple[float, dict[str, float]]] = field(default_factory=list)
+    tidy: dict[str, Any] = field(default_factory=dict)  # the behaviour's last statistics
 
     def __post_init__(self) -> None:
         self._lock = threading.Lock()
@@ -146,9 +147,11 @@ class Recording:
 
         def on_status(sample: Any) -> None:
             doc = json.loads(sample.payload.to_bytes())
-            if "event" in doc:
-                with self._lock:
+            with self._lock:
+                if "event" in doc:
                     self.events.append(doc)
+                elif "commands" in doc:
+                    self.tidy = doc
 
         self._subscribers = [
             session.declare_subscriber(keys.joint_states, on_state),

@@ -3,16 +3,15 @@ joint at the world origin and the IAI kitchen, with the collision scene."""
 
 from __future__ import annotations
 
-import sysconfig
 import warnings
 from dataclasses import dataclass
-from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
 
 from .. import assets
 from .. import math as km
+from ..apps import robot_setup
 from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, Frame, OmniBaseJoint, insert_joint, load_urdf
 from ..model import Create, Model, Path
@@ -34,36 +33,6 @@ PARTS = (
     "sink_area_left_upper_drawer_handle",
     "sink_area_trash_drawer_handle",
 )
-
-#: tucked arms (experiments.md §6.3), by URDF joint name
-TUCKED = {
-    "pr2": {
-        "l_elbow_flex_joint": -2.1213,
-        "r_elbow_flex_joint": -2.1213,
-        "l_shoulder_lift_joint": 1.2963,
-        "r_shoulder_lift_joint": 1.2963,
-        "l_wrist_flex_joint": -1.05,
-        "r_wrist_flex_joint": -1.05,
-        "torso_lift_joint": 0.16825,
-    },
-    "fetch": {
-        "torso_lift_joint": 0.2,
-        "shoulder_pan_joint": 1.32,
-        "shoulder_lift_joint": 1.4,
-        "upperarm_roll_joint": -0.2,
-        "elbow_flex_joint": 1.72,
-        "forearm_roll_joint": 0.0,
-        "wrist_flex_joint": 1.66,
-        "wrist_roll_joint": 0.0,
-    },
-}
-
-#: contact link, camera link and its view axis (PR2: head_plate_frame's +x stands in
-#: for the thesis' head_mount_link, which example-robot-data's PR2 does not have)
-LINKS = {
-    "pr2": ("r_gripper_r_finger_tip_link", "head_plate_frame", (1.0, 0.0, 0.0)),
-    "fetch": ("gripper_link", "head_camera_link", (1.0, 0.0, 0.0)),
-}
 
 
 @dataclass
@@ -89,11 +58,6 @@ class World:
         return found[0]
 
 
-def _pr2_urdf() -> FilePath:
-    root = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data"
-    return root / "robots/pr2_description/urdf/pr2.urdf"
-
-
 def build(robot: str, *, base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> World:
     """The robot (``pr2``, ``fetch-omni`` or ``fetch-diff``) at ``base_pose`` (x, y, yaw)
     with tucked arms, and the kitchen with every DoF at 0."""
@@ -106,9 +70,7 @@ def build(robot: str, *, base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     model.append("create world", Create("world", Frame()))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        prefix = load_urdf(
-            model, _pr2_urdf() if name == "pr2" else assets.urdf("fetch"), prefix=name
-        )
+        prefix = load_urdf(model, assets.urdf(name), prefix=name)
         load_urdf(
             model, assets.urdf("iai_kitchen"), prefix="kitchen", copy_visuals_to_collisions=True
         )
@@ -131,10 +93,11 @@ def build(robot: str, *, base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     x, y, yaw = joint.dofs()
     start = {x: base_pose[0], y: base_pose[1], yaw: base_pose[2]}
     joints = model.get(prefix).joints
-    for jname, value in TUCKED[name].items():
+    setup = robot_setup("pr2" if name == "pr2" else "fetch-omni")  # tucked, links, camera
+    for jname, value in setup.rest.items():
         for s in joints[jname].dofs():
             start[s] = value
-    link, camera, axis = LINKS[name]
+    link, camera, axis = setup.contact_link, setup.camera, setup.camera_axis
     return World(
         robot,
         model,

@@ -5,6 +5,7 @@ Needs daqp (and matplotlib for plots; coal for pushing)."""
 from ._avoidance import CollisionAvoidance as CollisionAvoidance
 from ._contact import ContactModel as ContactModel
 from ._contact import contact_model as contact_model
+from ._contact import rate as rate
 from ._explore import explore_goals as explore_goals
 from ._integrator import Integrator as Integrator
 from ._integrator import Recorder as Recorder

@@ -127,12 +127,17 @@ def contact_model(
     threshold: float = 0.01,
     offset: float = 0.0,
     keep_contact: bool = False,
+    follow_rate: float | None = None,
 ) -> ContactModel:
     """The contact between a robot link (pose ``T_world_link``) and an object body (pose
     ``T_world_object``) moved by the position symbol ``dof``, whose velocity is among
     ``controlled``. ``threshold`` [m]: the gap below which the bodies count as touching;
     ``offset`` [m]: the thesis' shift of p back along n (0: coal's points are exact);
-    ``keep_contact``: the push may not break off by itself (see the module doc)."""
+    ``keep_contact``: the push may not break off by itself (see the module doc); the
+    gap may open to threshold/2 within one step Δt, or with ``follow_rate`` [1/s] at
+    ḋ ≤ max(follow_rate·(threshold/2 − d), −d) — for a closed loop on measured states,
+    where the real object moves only as fast as the robot pushes it, so a per-step
+    allowance would be granted again every cycle and the robot would lag its own push."""
     if dof.order != 0:
         raise KineverseError(f"the object's DoF must be a position symbol, not {dof.name}")
     if dof.derivative() not in set(controlled):
@@ -155,11 +160,14 @@ def contact_model(
     t_a = _xyz(km.cross(km.vector3(*t_n), km.vector3(*n)))
     misalignment = km.sqrt(t_n[0] ** 2 + t_n[1] ** 2 + t_n[2] ** 2 + 1e-12)
     normal_p = sum((ni * pi for ni, pi in zip(n, p, strict=True)), km.as_expr(0.0))
+    gain = 1 / dt if follow_rate is None else follow_rate
     constraints = {
         f"{name}/no_pull": Constraint(-_BIG, 0.0, rate(normal_p, u)),
         f"{name}/impenetrability": Constraint(
             -c * d - (1 - c) * d / dt,
-            c * km.maximum((threshold / 2 - d) / dt, -d) + (1 - c) * _BIG if keep_contact else _BIG,
+            c * km.maximum((threshold / 2 - d) * gain, -d) + (1 - c) * _BIG
+            if keep_contact
+            else _BIG,
             rate(d, u),
         ),
         f"{name}/inanimate": Constraint(-c * _BIG, c * _BIG, dof.derivative()),

@@ -40,7 +40,9 @@ class PushingController:
         camera / camera_axis: a link to keep looking at the object, its view axis.
         bodies: the object's bodies the contact may use (default: all moving with target).
         navigation: ``"cross"`` (eq. 4.30), ``"linear"`` or ``"cubic"``.
-        threshold / offset / keep_contact: see :func:`~kineverse.motion.contact_model`.
+        threshold / offset / keep_contact / follow_rate: see
+            :func:`~kineverse.motion.contact_model` (a closed loop on measured states wants
+            a ``follow_rate``, e.g. 1/s).
         hold_navigation: in contact, aim at the contact point itself (no tangential shift,
             :meth:`~kineverse.motion.ContactModel.navigation`); default: on for a
             differential-drive base (its end effector otherwise oscillates as the normal
@@ -52,6 +54,12 @@ class PushingController:
             (0: the measured normal, as the thesis); the gap is measured along it.
         reach_integral_in_contact: keep integrating the reach goal in contact (as the
             thesis); False (default) resets it there (anti-windup).
+        contact_correction: the target's value in a state comes from an estimate that
+            lags or is noisy (a tracker) while the robot's joints are measured: where the
+            contact link is inside the object, the object cannot be where estimated, so
+            the target is moved along the closing direction until the link is on its
+            surface (at most ``max_correction``). Without it a lagging estimate keeps
+            the robot off the real object and the push crawls.
     """
 
     def __init__(
@@ -72,6 +80,7 @@ class PushingController:
         threshold: float = 0.01,
         offset: float = 0.0,
         keep_contact: bool = True,
+        follow_rate: float | None = None,
         hold_navigation: bool | None = None,
         ki_reach: float = 0.1,
         ki_close: float = 0.0,
@@ -80,6 +89,8 @@ class PushingController:
         closed_tolerance: float = 0.02,
         normal_smoothing: float = 0.8,
         reach_integral_in_contact: bool = False,
+        contact_correction: bool = False,
+        max_correction: float = 0.05,
         solver: str = "daqp",
         backend: Any = "c",
         dt: float = 0.1,
@@ -90,6 +101,7 @@ class PushingController:
         self.closed_tolerance = closed_tolerance
         self.normal_smoothing = normal_smoothing
         self.reach_integral_in_contact = reach_integral_in_contact
+        self.contact_correction, self.max_correction = contact_correction, max_correction
         self._normal: np.ndarray | None = None
         self.contact_link = Path(contact_link)
         self.bodies = [Path(b) for b in (bodies or bodies_moving_with(model, [target]))]
@@ -117,6 +129,7 @@ class PushingController:
             threshold=threshold,
             offset=offset,
             keep_contact=keep_contact,
+            follow_rate=follow_rate,
         )
         constraints.update(self.contact.constraints)
         i_reach = km.Position("contact/reach_integral")
@@ -159,6 +172,20 @@ class PushingController:
             (*self.qp.state_symbols, *self.parameters),
             backend=backend,
         )
+        # how fast the object's witness point moves along n per unit of the target
+        dp = km.jacobian(km.vstack(self.contact.p), [target.derivative()])
+        along = sum((n * dp[i, 0] for i, n in enumerate(self.contact.n)), km.as_expr(0.0))
+        self._along = km.compile(
+            km.vstack([along]), (*self.qp.state_symbols, *self.parameters), backend=backend
+        )
+        self.last_correction = 0.0
+        self._bounds = (-np.inf, np.inf)  # the target's position limits, if numbers
+        for c in model.constraints_affecting({target}).values():
+            if isinstance(c.expr, km.Symbol) and c.expr == target:
+                try:
+                    self._bounds = (float(c.lower), float(c.upper))
+                except (TypeError, ValueError):
+                    pass
         involved = [self.contact_link, *self.bodies]
         syms: set[km.Symbol] = set()
         for b in involved:
@@ -183,24 +210,31 @@ class PushingController:
 
     def step(self, state: Mapping[km.Symbol, float], dt: float) -> dict[km.Symbol, float]:
         """Velocity commands for ``state`` (positions of robot, base and target; missing
-        ones count as 0) over a period ``dt`` [s]: geometry query, matrices, solve.
+        ones count as 0; a target beyond its position limits counts as at the limit) over
+        a period ``dt`` [s]: geometry query, matrices, solve.
 
         Raises:
             QPError: the QP could not be solved (its rows are named).
         """
         start = time.perf_counter()
-        self._subworld.update(state)
-        cp = min(
-            (self.scene.closest_points(self.contact_link, b) for b in self.bodies),
-            key=lambda c: c.distance,
-        )
-        self.last_contact = cp
-        self.last_geometry_seconds = time.perf_counter() - start
         x = state.get(self.target, 0.0)
+        if not self._bounds[0] <= x <= self._bounds[1]:  # measured or estimated beyond its
+            x = float(np.clip(x, *self._bounds))  # limits: at the limit (else infeasible)
+            state = {**state, self.target: x}
+        cp = self._closest(state)
         if self._direction is None:  # fixed for the push (a sign flipping at the goal
             # would swap the side the navigation term aims at)
             far = abs(self.goal - x) >= self.closed_tolerance / 2
             self._direction = float(np.sign(self.goal - x)) if far else 0.0
+        self.last_correction = 0.0
+        if self.contact_correction and cp.distance < 0 and self._direction:
+            shift = self._correction(state, cp, dt)
+            if shift:
+                state = {**state, self.target: x + shift}
+                x, self.last_correction = x + shift, shift
+                cp = self._closest(state)
+        self.last_contact = cp
+        self.last_geometry_seconds = time.perf_counter() - start
         touching = self.last_terms.get("in_contact", 0.0) > 0.5
         normal = cp.normal
         if self.normal_smoothing and touching and self._normal is not None:
@@ -221,6 +255,33 @@ class PushingController:
             self._params[n] = 0.0
         self._params[n + 1] += (x - self.goal) * dt
         return command
+
+    def _closest(self, state: Mapping[km.Symbol, float]) -> Any:
+        self._subworld.update(state)
+        return min(
+            (self.scene.closest_points(self.contact_link, b) for b in self.bodies),
+            key=lambda c: c.distance,
+        )
+
+    def _correction(self, state: Mapping[km.Symbol, float], cp: Any, dt: float) -> float:
+        """The shift of the target (towards the goal, at most ``max_correction``) that
+        brings the penetrating contact link back onto the object's surface (0: none)."""
+        direction = float(self._direction or 0.0)
+        params = self._params.copy()
+        n = len(self.contact.parameters)
+        params[:n] = self.contact.values(
+            cp.local_a, cp.point_b, cp.normal, self.scene.pose(self.bodies[0]), direction, dt
+        )
+        values = [state.get(s, 0.0) for s in self.qp.state_symbols]
+        along = float(np.ravel(self._along(np.concatenate([values, params])))[0])
+        if abs(along) < 0.5:  # the normal is across the motion (a side of the object)
+            return 0.0
+        shift = cp.distance / along  # the gap changes by −along per unit of the target
+        if shift * direction <= 0:
+            return 0.0
+        shift = float(np.clip(shift, -self.max_correction, self.max_correction))
+        x = state.get(self.target, 0.0)
+        return float(np.clip(x + shift, *self._bounds)) - x
 
     def at_rest(self, tolerance: float = 1e-3) -> bool:
         """Whether doing nothing was feasible in the last solve: no bound of it (box or

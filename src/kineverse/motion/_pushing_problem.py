@@ -54,7 +54,8 @@ def robot_problem(
     rules: dict[km.Symbol, Any] = {}
     wheels: tuple[km.Symbol, ...] = ()
     if isinstance(joint, DiffDriveJoint):
-        positions -= set(joint.dofs())
+        positions -= set(joint.dofs())  # and the wheels' joints of the URDF, if driven
+        positions -= {w.integral() for w in joint.wheels}
         wheels = joint.wheels
         rules = {s: km.tangent(e) for s, e in zip(joint.dofs(), joint.coordinates(), strict=True)}
     positions.add(target)
