@@ -26,7 +26,7 @@ def test_unknown_names_are_refused_with_the_valid_ones_listed():
     with pytest.raises(KineverseError, match="no shipped asset package"):
         assets.path("../kineverse")
     with pytest.raises(KineverseError, match="there are: fetch, fetch_thesis, iai_kitchen"):
-        assets.urdf("pr2")
+        assets.urdf("pr3")  # pr2 is known: example-robot-data's (tests/test_kitchen.py)
 
 
 def test_package_uris_of_shipped_packages_resolve_without_ros_package_path(monkeypatch):
