@@ -7,6 +7,8 @@ It depends on casadi and numpy only.
 from ._codegen import cache_dir as cache_dir
 from ._compile import CompiledFunction as CompiledFunction
 from ._compile import compile as compile
+from ._deserialize import from_json as from_json
+from ._deserialize import gradient_from_json as gradient_from_json
 from ._expr import CustomNode as CustomNode
 from ._expr import Expr as Expr
 from ._expr import ExprLike as ExprLike
@@ -62,8 +64,6 @@ from ._serialize import MAX_DEPTH as MAX_DEPTH
 from ._serialize import MAX_ELEMENTS as MAX_ELEMENTS
 from ._serialize import MAX_INT as MAX_INT
 from ._serialize import MAX_NODES as MAX_NODES
-from ._serialize import from_json as from_json
-from ._serialize import gradient_from_json as gradient_from_json
 from ._serialize import to_json as to_json
 from ._spatial import axis_angle as axis_angle
 from ._spatial import axis_angle_from_matrix as axis_angle_from_matrix
