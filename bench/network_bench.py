@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
-import socket
 import statistics
 import subprocess
 import sys
@@ -28,15 +27,11 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from fk_bench import ROBOTS
 from kineverse.kinematics import load_urdf
 from kineverse.model import Append, Model, Set
-from kineverse.network import ModelClient, ModelServer, open_session
+from kineverse.network import ModelClient, ModelServer, free_endpoint, open_session
 
 
 def endpoint() -> str:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return f"tcp/127.0.0.1:{port}"
+    return free_endpoint()
 
 
 def robot_ops(name: str, prefix: str) -> list:

@@ -22,7 +22,6 @@ import argparse
 import contextlib
 import json
 import pathlib
-import socket
 import statistics
 import sys
 import tempfile
@@ -45,7 +44,7 @@ from kineverse.interop.ros2 import (
     TFMessage,
     cyclone_config,
 )
-from kineverse.network import ModelServer, open_session
+from kineverse.network import ModelServer, free_endpoint, open_session
 
 
 def percentiles(us: list[float]) -> dict[str, float]:
@@ -83,10 +82,7 @@ def kineverse_pings(domain: int, n: int, peer: RclpyPeer) -> list[float]:
 
 
 def tf_rate(domain: int, rate: float, seconds: float) -> tuple[float, int]:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-    s.close()
+    endpoint = free_endpoint()
     session = open_session(listen=[endpoint])
     server = ModelServer(session, "bench")
     transport = DdsTransport(domain, config=cyclone_config())  # the /tf subscriber's

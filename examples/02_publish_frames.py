@@ -20,16 +20,16 @@ from kineverse.network import (
     FramePublisher,
     ModelServer,
     OperationsClient,
+    free_endpoint,
     joint_state_message,
     open_session,
 )
 
-ENDPOINT = "tcp/127.0.0.1:17461"
-
 
 def main() -> dict[str, list[float]]:
-    server_session = open_session(listen=[ENDPOINT])
-    robot_session = open_session(connect=[ENDPOINT])
+    endpoint = free_endpoint()  # a port nothing listens on: a fixed one may be taken
+    server_session = open_session(listen=[endpoint])
+    robot_session = open_session(connect=[endpoint])
     server = ModelServer(server_session, "example")
     try:
         # The world and the robot, built locally, then submitted as one atomic batch.

@@ -1,7 +1,6 @@
 """The model server and client over real Zenoh sessions on loopback (no multicast)."""
 
 import json
-import socket
 import threading
 import time
 
@@ -29,18 +28,11 @@ from kineverse.network import (
     OperationsClient,
     ServerError,
     encode_changes,
+    free_endpoint,
     joint_state_message,
     open_session,
 )
 from kineverse.network._journal import Journal, Record
-
-
-def free_endpoint():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return f"tcp/127.0.0.1:{port}"
 
 
 @pytest.fixture

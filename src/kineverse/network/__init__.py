@@ -23,6 +23,7 @@ from ._protocol import decode_changes as decode_changes
 from ._protocol import encode_changes as encode_changes
 from ._secure import secure_config as secure_config
 from ._server import ModelServer as ModelServer
+from ._session import free_endpoint as free_endpoint
 from ._session import open_session as open_session
 
 __all__ = [name for name in dir() if not name.startswith("_")]

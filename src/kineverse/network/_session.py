@@ -3,10 +3,20 @@
 from __future__ import annotations
 
 import json
+import socket
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["open_session"]
+__all__ = ["free_endpoint", "open_session"]
+
+
+def free_endpoint(host: str = "127.0.0.1") -> str:
+    """A ``tcp/<host>:<port>`` endpoint on a port the system reports free (it picks one
+    for a socket bound to port 0, then released), so that examples, tests and several
+    programs on one machine never collide on a fixed port."""
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return f"tcp/{host}:{s.getsockname()[1]}"
 
 
 def open_session(
