@@ -16,6 +16,7 @@ from ._frames import matrices_from_poses as matrices_from_poses
 from ._frames import poses_from_matrices as poses_from_matrices
 from ._journal import JournalError as JournalError
 from ._limits import Limits as Limits
+from ._periodic import PeriodicPublisher as PeriodicPublisher
 from ._protocol import PROTOCOL_VERSION as PROTOCOL_VERSION
 from ._protocol import Keys as Keys
 from ._protocol import ProtocolError as ProtocolError

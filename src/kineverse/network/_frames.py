@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import threading
 import time
-import warnings
 from collections.abc import Mapping
 from typing import Any, Literal
 
@@ -23,6 +22,7 @@ from ..errors import KineverseError, SymbolError
 from ..math import matrices_from_poses, poses_from_matrices
 from ..model import DEFAULT_REGISTRY, Model, Path, PathLike, Registry
 from ._client import OperationsClient
+from ._periodic import PeriodicPublisher
 from ._protocol import PROTOCOL_VERSION, Keys, field, parse, strings
 
 __all__ = [
@@ -43,7 +43,7 @@ def joint_state_message(values: Mapping[Any, float]) -> str:
     )
 
 
-class FramePublisher:
+class FramePublisher(PeriodicPublisher):
     """Publishes T_world_frame of every frame at or below ``root`` of the served model.
 
     Configuration values arrive as joint-state messages on ``kineverse/<world>/joint_states``
@@ -52,7 +52,10 @@ class FramePublisher:
     ``…/frames`` at ``rate`` Hz and, for the frames that depend on no symbol, once per
     model change to ``…/frames_static`` (also answered as a query for late joiners).
     Model changes are followed live: the pose function is rebuilt when a frame changes.
+    ``published`` counts the frames messages.
     """
+
+    label = "frame publisher"
 
     def __init__(
         self,
@@ -65,23 +68,14 @@ class FramePublisher:
         registry: Registry = DEFAULT_REGISTRY,
         timeout: float = 5.0,
     ) -> None:
-        if not rate > 0:
-            raise KineverseError(f"rate must be positive, got {rate}")
+        super().__init__(rate)
         self.session = session
         self.keys = Keys(world)
         self.root = Path(root)
-        self.rate = float(rate)
         self.backend = backend
-        #: Current configuration values by symbol.
-        self.values: dict[km.Symbol, float] = {}
-        #: Number of frames messages published.
-        self.published = 0
-        self._lock = threading.Lock()
-        self._dirty = True
         self._static_text = json.dumps({"v": PROTOCOL_VERSION, "ok": True, "frames": {}})
         self._dynamic: tuple[list[str], Any, tuple[km.Symbol, ...]] = ([], None, ())
         self._by_short: dict[str, km.Symbol | None] = {}
-        self._warned: set[str] = set()
         self.mirror = OperationsClient(session, world, registry=registry, timeout=timeout)
         self.mirror.model.on_path(self.root, self._mark)
         self._frames = session.declare_publisher(self.keys.frames)
@@ -92,12 +86,7 @@ class FramePublisher:
             self.keys.frames_static, self._answer_static
         )
         self._joint_states = session.declare_subscriber(self.keys.joint_states, self._on_state)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, daemon=True, name="frame-publisher")
-        self._thread.start()
-
-    def _mark(self, _paths: Any = None) -> None:
-        self._dirty = True
+        self._start("frame-publisher")
 
     # -- the pose function ---------------------------------------------------------------------
     def _rebuild(self) -> None:
@@ -175,16 +164,6 @@ class FramePublisher:
                     self._warn_once(name, f"joint state {name!r}: no frame depends on it (yet)")
                 self.values[symbol] = float(value)
 
-    def _warn_once(self, key: str, message: str) -> None:
-        if key not in self._warned:
-            self._warned.add(key)
-            warnings.warn(message, RuntimeWarning, stacklevel=2)
-
-    def set_values(self, values: Mapping[km.Symbol, float]) -> None:
-        """Set configuration values directly (as a joint-state message would)."""
-        with self._lock:
-            self.values.update({s: float(v) for s, v in values.items()})
-
     # -- publishing ----------------------------------------------------------------------------
     def publish(self) -> None:
         """Publish the dynamic frames now (the loop does this at ``rate``)."""
@@ -205,23 +184,10 @@ class FramePublisher:
         doc = {"v": PROTOCOL_VERSION, "version": self.mirror.version, **extra, "frames": frames}
         return json.dumps(doc)
 
-    def _loop(self) -> None:
-        period = 1.0 / self.rate
-        next_time = time.monotonic()
-        while not self._stop.is_set():
-            try:
-                self.publish()
-            except Exception as exc:  # keep publishing; say what went wrong once
-                self._warn_once(f"publish {type(exc).__name__}", f"frame publisher: {exc}")
-            next_time += period
-            self._stop.wait(max(0.0, next_time - time.monotonic()))
-
     def close(self) -> None:
         """Stop publishing (idempotent); the session stays open."""
-        if self._stop.is_set():
+        if not self._stop_loop():
             return
-        self._stop.set()
-        self._thread.join(timeout=5.0)
         for thing in (self._frames, self._static, self._static_queryable, self._joint_states):
             thing.undeclare()
         self.mirror.close()

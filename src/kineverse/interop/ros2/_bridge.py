@@ -6,8 +6,6 @@ from __future__ import annotations
 import json
 import threading
 import time
-import warnings
-from collections.abc import Mapping
 from typing import Any, Literal
 
 import numpy as np
@@ -16,7 +14,13 @@ from ... import math as km
 from ...errors import KineverseError
 from ...kinematics import frames
 from ...model import DEFAULT_REGISTRY, Path, PathLike, Registry
-from ...network import Keys, OperationsClient, joint_state_message, poses_from_matrices
+from ...network import (
+    Keys,
+    OperationsClient,
+    PeriodicPublisher,
+    joint_state_message,
+    poses_from_matrices,
+)
 from ._msgs import (
     Header,
     JointState,
@@ -55,7 +59,7 @@ def _symbol_named(name: str) -> km.Symbol | None:
         return None
 
 
-class Ros2Bridge:
+class Ros2Bridge(PeriodicPublisher):
     """Bridges world ``world`` of a model server to ROS 2.
 
     Publishes, for the frames at or below ``root``: ``/tf`` (frames whose transform from
@@ -79,6 +83,8 @@ class Ros2Bridge:
             enabled (:func:`ros_zenoh_session`).
     """
 
+    label = "ROS 2 bridge"
+
     def __init__(
         self,
         session: Any,
@@ -96,22 +102,14 @@ class Ros2Bridge:
         registry: Registry = DEFAULT_REGISTRY,
         timeout: float = 5.0,
     ) -> None:
-        if not rate > 0:
-            raise KineverseError(f"rate must be positive, got {rate}")
+        super().__init__(rate)
         self.session, self.keys, self.root = session, Keys(world), Path(root)
-        self.rate, self.prefix, self.backend = float(rate), prefix, backend
-        #: Configuration values by DoF symbol (0 when not given).
-        self.values: dict[km.Symbol, float] = {}
-        #: Messages published on /tf, and ROS joint-state messages received.
-        self.published = 0
+        self.prefix, self.backend = prefix, backend
+        #: ROS joint-state messages received (``published`` counts the /tf messages).
         self.received = 0
         self._from_ros: set[km.Symbol] = set()
-        self._lock = threading.Lock()
-        self._dirty = True
         self._naming: Naming | None = None
         self._moving: tuple[list[tuple[str, str]], Any, tuple[km.Symbol, ...]] = ([], None, ())
-        self._warned: set[str] = set()
-        self._stop = threading.Event()
         self._stream: Any = None  # set below; ROS joint states before it are not forwarded
         self._stream_lock = threading.Lock()
         self.transport = t = self._open_transport(
@@ -130,8 +128,7 @@ class Ros2Bridge:
         self.mirror.model.on_path(self.root, self._mark)
         self._stream = session.declare_publisher(self.keys.joint_states)
         self._stream_in = session.declare_subscriber(self.keys.joint_states, self._on_stream)
-        self._thread = threading.Thread(target=self._loop, daemon=True, name="ros2-bridge")
-        self._thread.start()
+        self._start("ros2-bridge")
 
     @staticmethod
     def _open_transport(
@@ -151,9 +148,6 @@ class Ros2Bridge:
                 )
             return ZenohTransport(ros_session, domain_id, node_name=node_name)
         raise KineverseError(f"unknown rmw {rmw!r}: choose 'dds' or 'zenoh'")
-
-    def _mark(self, _paths: Any = None) -> None:
-        self._dirty = True
 
     # -- model changes --------------------------------------------------------------------
     def _rebuild(self) -> None:
@@ -230,11 +224,6 @@ class Ros2Bridge:
                 if self._stream is not None and not self._stop.is_set():
                     self._stream.put(joint_state_message(values))
 
-    def set_values(self, values: Mapping[km.Symbol, float]) -> None:
-        """Set configuration values directly (as a Kineverse joint-state message would)."""
-        with self._lock:
-            self.values.update({s: float(v) for s, v in values.items()})
-
     # -- publishing -----------------------------------------------------------------------
     def publish(self) -> None:
         """Publish ``/tf`` and ``/joint_states`` now (the loop does this at ``rate``)."""
@@ -257,27 +246,10 @@ class Ros2Bridge:
         if dofs:
             self._states_out.write(JointState(Header(stamp, ""), [n for n, _ in dofs], positions))
 
-    def _loop(self) -> None:
-        period, next_time = 1.0 / self.rate, time.monotonic()
-        while not self._stop.is_set():
-            try:
-                self.publish()
-            except Exception as exc:  # keep publishing; say what went wrong once
-                self._warn_once(f"publish {type(exc).__name__}", f"ROS 2 bridge: {exc}")
-            next_time = max(next_time + period, time.monotonic() - period)
-            self._stop.wait(max(0.0, next_time - time.monotonic()))
-
-    def _warn_once(self, key: str, message: str) -> None:
-        if key not in self._warned:
-            self._warned.add(key)
-            warnings.warn(message, RuntimeWarning, stacklevel=2)
-
     def close(self) -> None:
         """Stop the bridge (idempotent); the Zenoh session stays open."""
-        if self._stop.is_set():
+        if not self._stop_loop():
             return
-        self._stop.set()
-        self._thread.join(timeout=5.0)
         self.transport.close()  # the ROS readers first: their callbacks write to the stream
         self._stream_in.undeclare()
         with self._stream_lock:
