@@ -26,11 +26,13 @@ def open_session(
     config_file: str | None = None,
     config: Mapping[str, Any] | None = None,
     mode: str = "peer",
+    timestamping: bool = False,
 ) -> Any:
     """Open a Zenoh session. With ``config_file`` (a Zenoh json5 configuration: router or
     client mode, TLS, access control) or ``config`` (the same as a dict, e.g. from
     :func:`secure_config`) that decides; otherwise a ``mode`` session with explicit
-    ``listen``/``connect`` endpoints and no multicast scouting."""
+    ``listen``/``connect`` endpoints and no multicast scouting (``timestamping``: stamp
+    every sample, as ROS 2's rmw_zenoh needs)."""
     import zenoh
 
     if config_file is not None:
@@ -41,6 +43,8 @@ def open_session(
         zconfig = zenoh.Config()
         zconfig.insert_json5("mode", json.dumps(mode))
         zconfig.insert_json5("scouting/multicast/enabled", "false")
+        if timestamping:
+            zconfig.insert_json5("timestamping/enabled", "true")
         if listen:
             zconfig.insert_json5("listen/endpoints", json.dumps(list(listen)))
         if connect:

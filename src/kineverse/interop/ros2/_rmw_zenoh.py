@@ -139,19 +139,9 @@ def ros_zenoh_session(*, connect: Sequence[str] = (), listen: Sequence[str] = ()
     """A Zenoh peer session as rmw_zenoh's nodes open one: timestamping on (transient
     local publishers need it), multicast scouting off, the given endpoints (rmw_zenoh's
     router ``rmw_zenohd`` listens on ``tcp/127.0.0.1:7447``)."""
-    import json
+    from ...network import open_session
 
-    import zenoh
-
-    config = zenoh.Config()
-    config.insert_json5("mode", '"peer"')
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("timestamping/enabled", "true")
-    if connect:
-        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    if listen:
-        config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    return zenoh.open(config)
+    return open_session(listen=listen, connect=connect, timestamping=True)
 
 
 class _Writer:
