@@ -123,6 +123,9 @@ def render(
             ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color="tab:blue")
     pts = extent[0]
     ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], s=8, color="tab:orange")
+    caption = decorate(ax, model, state) if decorate is not None else ""
+    for line in ax.lines:  # what the decoration drew (and the links) stays inside the box
+        extent.append(np.column_stack([np.asarray(c, dtype=float) for c in line.get_data_3d()]))
     allpts = np.vstack(extent)
     lo, hi = allpts.min(axis=0), allpts.max(axis=0)
     centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 0.05)
@@ -133,7 +136,6 @@ def render(
     ax.set_ylabel("y [m]", fontsize=8)
     ax.set_zlabel("z [m]", fontsize=8)
     ax.tick_params(labelsize=7)
-    caption = decorate(ax, model, state) if decorate is not None else ""
     ax.set_title(f"{title}\n{caption}" if caption else title, fontsize=10)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
