@@ -13,12 +13,14 @@ from kineverse import assets
 from kineverse.errors import HistoryError, PathError
 from kineverse.kinematics import (
     ArticulatedObject,
+    CollisionRules,
     Connect,
     DiffDriveJoint,
     Frame,
     Mimic,
     RevoluteJoint,
     RigidBody,
+    SetCollisionRules,
     find_wheels,
     load_urdf,
 )
@@ -170,3 +172,13 @@ def test_bad_prefixes_and_half_kept_operations_are_refused():
     with pytest.raises(HistoryError, match="'mirror' writes the kept path shared/x"):
         prefix_document(m.save(), "r2", keep=["shared"])
     assert Model.load(prefix_document(m.save(), "r2")).get("r2/shared/x") == 1.0
+
+
+def test_collision_rules_move_with_their_object():
+    m = Model()
+    bot = load_urdf(m, assets.urdf("testbot"), prefix="bot")
+    links = sorted(m.get(bot).links)[:2]
+    m.append("collision rules bot", SetCollisionRules(bot, CollisionRules.of([links])))
+    copy = Model.load(prefix_document(m.save(), "r2"))
+    assert "collision rules r2/bot" in copy.tags
+    assert copy.get("r2/bot.collision_rules").pairs() == {frozenset(links)}
