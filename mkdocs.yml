@@ -13,6 +13,7 @@ nav:
   - Geometry: geometry.md
   - Motion: motion.md
   - Configuration tracker: tracker.md
+  - Estimation: estimation.md
   - Network protocol: protocol.md
   - Simulator: sim.md
   - ROS 2: ros2.md

@@ -13,6 +13,9 @@ from ._families import FAMILIES as FAMILIES
 from ._families import FamilyFit as FamilyFit
 from ._families import Noise as Noise
 from ._families import fit_family as fit_family
+from ._io import Observations as Observations
+from ._io import read_observations as read_observations
+from ._io import write_observations as write_observations
 from ._observations import MIN_OBSERVATIONS as MIN_OBSERVATIONS
 from ._observations import as_poses as as_poses
 from ._observations import relative_poses as relative_poses
