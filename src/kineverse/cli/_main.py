@@ -13,6 +13,7 @@ from .._extras import install_hint
 from ..errors import KineverseError
 from ._avoidance import add_demo as add_avoidance_demo
 from ._estimate import add_commands as add_estimate_commands
+from ._estimation_demo import add_demo as add_estimation_demo
 from ._network import add_commands as add_network_commands
 from ._pushing import add_demo as add_pushing_demo
 from ._ros2 import add_commands as add_ros2_commands
@@ -157,6 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tracker_demo(demos)
     add_ros2_commands(commands)
     add_estimate_commands(commands)
+    add_estimation_demo(demos)
     return parser
 
 

@@ -1,0 +1,112 @@
+"""Articulation estimation benchmark (issue 18): the kitchen's 23 joints (per articulated
+sub-tree) at σ = 0 / 5 mm + 2° / 10 mm + 5° / 20 mm + 10° and with 10 % outliers at
+10 mm + 5°, Kineverse's families beside the Sturm-style baseline (fixed, prismatic,
+revolute) on the same observations; the gallery's mechanisms at 10 mm + 5° with 10 %
+outliers; and the time to fit one 1-DoF edge (a hinge) from 200 observations, every
+family, median of 5 (``fit_ms_per_edge``; the baseline's families beside it).
+
+``family_accuracy`` and ``structure_accuracy`` are shares (1.0 = 23/23); ``axis_error_deg``
+is over the joints whose family is right. ``mechanisms.<name>.family`` is the family found
+for the mechanism's named pair (the nut, the piston driven through the crank, the ball's
+3 DoF, the coupler; ``none``: not identifiable, the right answer for the last three).
+
+Run: ``python bench/estimation_bench.py [--json] [--steps 20] [--seed 0]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from typing import Any
+
+import numpy as np
+
+from kineverse.demos._estimation_eval import BASELINE, FULL, Level, observe
+from kineverse.demos._estimation_mechanisms import FEATURED, hinge
+from kineverse.demos._estimation_report import aggregate
+from kineverse.demos.estimation import DEFAULT_LEVELS, evaluate, levels_with_outliers
+from kineverse.estimation import estimate_articulation
+
+TARGET = Level(10.0, 5.0, 0.1)
+
+
+def _level(row: dict[str, Any]) -> dict[str, Any]:
+    right, total = row["family"]
+    edges_right, edges = row["structure"]
+    axis = row["axis_deg"] or {"p50": None, "max": None}
+    return {
+        "sigma_mm": row["mm"],
+        "sigma_deg": row["deg"],
+        "outliers": row["outliers"],
+        "family_accuracy": right / total,
+        "axis_error_deg": {"p50": axis["p50"], "max": axis["max"]},
+        "structure_accuracy": edges_right / edges,
+    }
+
+
+def _mechanisms(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    by_method = {r["method"]: r["scenes"] for r in runs}
+    out = {}
+    for ours, base in zip(by_method["kineverse"], by_method["baseline"], strict=True):
+        pair = FEATURED[ours["scene"]]
+        mine = next(j for j in ours["joints"] if j["pair"] == pair)
+        theirs = next(j for j in base["joints"] if j["pair"] == pair)
+        out[ours["scene"]] = {
+            "pair": pair,
+            "truth": mine["truth"],
+            "family": mine["family"],
+            "pitch_error": mine.get("pitch_error"),
+            "baseline": theirs["family"],
+            "joints_right": sum(j["correct"] for j in ours["joints"]) / len(ours["joints"]),
+            "baseline_joints_right": sum(j["correct"] for j in base["joints"])
+            / len(base["joints"]),
+        }
+    return out
+
+
+def _fit_ms(families: tuple[str, ...], repeat: int = 5) -> float:
+    obs, _ = observe(hinge(200), TARGET, np.random.default_rng(7))
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        estimate_articulation(obs, families, root="frame", noise=TARGET.noise)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times) * 1e3
+
+
+def run(steps: int, seed: int, progress: bool) -> dict[str, Any]:
+    kitchen = evaluate(levels_with_outliers(DEFAULT_LEVELS, 0.1), ["kitchen"], steps, seed,
+                       progress)  # fmt: skip
+    rows = aggregate(kitchen)
+    mech = evaluate([TARGET], ["mechanisms"], steps, seed, progress)
+    return {
+        "kitchen": {
+            "levels": [_level(r) for r in rows if r["method"] == "kineverse"],
+            "baseline": [_level(r) for r in rows if r["method"] == "baseline"],
+        },
+        "mechanisms": _mechanisms(mech),
+        "fit_ms_per_edge": _fit_ms(FULL),
+        "baseline_fit_ms_per_edge": _fit_ms(BASELINE),
+        "kitchen_seconds": {
+            m: sum(r["seconds"] for r in rows if r["method"] == m)
+            for m in ("kineverse", "baseline")
+        },
+        "load_average": list(os.getloadavg()),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", action="store_true", help="print only the JSON object")
+    parser.add_argument("--steps", type=int, default=20, help="observations per joint motion")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    result = run(args.steps, args.seed, progress=not args.json)
+    print(json.dumps(result) if args.json else json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
