@@ -77,15 +77,16 @@ def _fit_ms(families: tuple[str, ...], repeat: int = 5) -> float:
     return statistics.median(times) * 1e3
 
 
-def run(steps: int, seed: int, progress: bool) -> dict[str, Any]:
-    kitchen = evaluate(levels_with_outliers(DEFAULT_LEVELS, 0.1), ["kitchen"], steps, seed,
-                       progress)  # fmt: skip
+def run(steps: int, seed: int, progress: bool, scope: str) -> dict[str, Any]:
+    levels = levels_with_outliers(DEFAULT_LEVELS, 0.1)
+    kitchen = evaluate(levels, ["kitchen"], steps, seed, progress, scope)
     rows = aggregate(kitchen)
     mech = evaluate([TARGET], ["mechanisms"], steps, seed, progress)
     return {
         "kitchen": {
             "levels": [_level(r) for r in rows if r["method"] == "kineverse"],
             "baseline": [_level(r) for r in rows if r["method"] == "baseline"],
+            "scope": scope,
         },
         "mechanisms": _mechanisms(mech),
         "fit_ms_per_edge": _fit_ms(FULL),
@@ -103,8 +104,12 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print only the JSON object")
     parser.add_argument("--steps", type=int, default=20, help="observations per joint motion")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--kitchen", choices=("subtrees", "whole"), default="subtrees",
+        help="the kitchen per articulated sub-tree or as one scene of 24 parts",
+    )  # fmt: skip
     args = parser.parse_args()
-    result = run(args.steps, args.seed, progress=not args.json)
+    result = run(args.steps, args.seed, progress=not args.json, scope=args.kitchen)
     print(json.dumps(result) if args.json else json.dumps(result, indent=1))
 
 

@@ -40,6 +40,7 @@ def _run(args: argparse.Namespace) -> int:
         seed=args.seed,
         out=args.out,
         progress=not args.json,
+        kitchen=args.kitchen,
     )
     if args.json:
         print(json.dumps({k: summary[k] for k in ("levels", "aggregate")}))
@@ -88,6 +89,11 @@ def add_demo(demos: Any) -> None:
     p.add_argument(
         "--steps", type=int, default=20, help="observations per joint motion (default: %(default)s)"
     )
+    p.add_argument(
+        "--kitchen", choices=("subtrees", "whole"), default="subtrees",
+        help="the kitchen per articulated sub-tree (60 pairs) or as one scene of its root "
+        "and 23 moving parts (276 pairs) (default: %(default)s)",
+    )  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     p.add_argument("--out", default="estimation", help="output directory (default: %(default)s)")
     p.add_argument("--json", action="store_true", help="print the statistics as JSON")

@@ -10,14 +10,16 @@ from typing import Any
 
 import numpy as np
 
-from ..estimation import Articulation, Noise, estimate_articulation
+from ..estimation import FAMILIES, Articulation, Noise, estimate_articulation
 from ._estimation_truth import Relation, Scene
 from ._tracker_protocol import noise as noise_transforms
 
 __all__ = ["BASELINE", "FULL", "Level", "observe", "run_scene"]
 
-FULL = ("fixed", "prismatic", "revolute", "screw")
+FULL = tuple(FAMILIES)  # every family Kineverse fits
 BASELINE = ("fixed", "prismatic", "revolute")  # Sturm et al.'s parametric models
+#: families that may claim a 1-DoF motion no joint family describes, or several DoF
+_GENERIC = {"path": ("spline", "path"), "multi": ("ball", "spherical")}
 _FLOOR = 1e-4  # the noise the estimator is told where the observations have none
 
 
@@ -88,8 +90,8 @@ def score_joint(result: Articulation, rel: Relation, outliers: np.ndarray) -> di
     fit, family = edge.fit, edge.family
     if rel.joint:
         correct = family == rel.family
-    else:  # a 1-DoF path or several DoF: no candidate family may claim it
-        correct = family not in FULL
+    else:  # a 1-DoF path or several DoF: not identifiable, or a family made for it
+        correct = family is None or family in _GENERIC.get(rel.family, ())
     row: dict[str, Any] = {"pair": f"{rel.a}-{rel.b}", "truth": rel.family,
                            "family": family or "none", "correct": bool(correct)}  # fmt: skip
     if fit is None or not correct or rel.axis_a is None:

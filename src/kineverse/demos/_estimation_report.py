@@ -63,11 +63,18 @@ def write_table(path: FilePath, summary: dict[str, Any]) -> FilePath:
         f"Each joint opened and closed once ({summary['steps']} observations per motion), "
         "observed with the tracker's noise model (a translation of N(0, σ) length along a "
         "random direction and a rotation by N(0, σ) about a random axis, in the part's "
-        "frame); outliers are poses replaced by random ones. *kineverse*: fixed, "
-        "prismatic, revolute and screw; *baseline* (Sturm et al.): fixed, prismatic and "
-        "revolute, same observations and fitting. Metrics over the joints whose family is "
-        "right, as median / max. The kitchen is evaluated per articulated sub-tree (8 "
-        "bodies with the parts their joints move: 60 of its 276 pairs).",
+        "frame); outliers are poses replaced by random ones. *kineverse*: "
+        f"{', '.join(summary['families']['kineverse'])}; *baseline* (Sturm et al.): "
+        f"{', '.join(summary['families']['baseline'])}; same observations, same fitting. "
+        "Pairs that no 1-DoF joint connects (a 1-DoF path, several DoF) are right when "
+        "reported not identifiable. Metrics over the joints whose family is "
+        "right, as median / max. "
+        + (
+            "The kitchen is one scene: its root link and the 23 parts its joints move."
+            if summary.get("kitchen") == "whole"
+            else "The kitchen is evaluated per articulated sub-tree (8 bodies with the "
+            "parts their joints move: 60 of its 276 pairs)."
+        ),
         "",
     ]
     rows = summary["aggregate"]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sysconfig
 from collections.abc import Sequence
+from dataclasses import replace
 from itertools import combinations
 from pathlib import Path as FilePath
 from typing import Any
@@ -20,7 +21,7 @@ from ..kinematics import ForwardKinematics, PrismaticJoint, ScrewJoint, load_urd
 from ..model import Model
 from ._estimation_truth import Relation, Scene, strokes
 
-__all__ = ["ARMS", "arm", "kitchen_subtrees"]
+__all__ = ["ARMS", "arm", "kitchen_subtrees", "kitchen_whole"]
 
 #: the arms' observed links and the home configuration they move from, joint by joint
 ARMS = {
@@ -68,7 +69,12 @@ def _urdf_scene(
         (sym,) = between
         if sym in syms[a]:  # a is the moving side: the parent side is b
             a, b = b, a
-        truth[key] = _joint_relation(at_home, a, b, joints[sym], sym, q, home_q, fk)
+        rel = _joint_relation(at_home, a, b, joints[sym], sym, q, home_q, fk)
+        # scored: the joint's own parent and child; the root and the child where the
+        # parent is not observed
+        parent = str(joints[sym].parent).rsplit("/", 1)[-1]
+        own = a == parent or (parent not in links and a == links[0])
+        truth[key] = replace(rel, evaluated=own and b == str(joints[sym].child).rsplit("/", 1)[-1])
     return Scene(name, group, dict(zip(links, np.swapaxes(poses, 0, 1), strict=True)),
                  links[0], truth)  # fmt: skip
 
@@ -94,10 +100,9 @@ def _joint_relation(
         family, pitch = "screw", float(joint.pitch)
     values = np.array([v if s is sym else home_q[fk.symbols.index(sym)] for s, v in q])
     (axis_a, point_a), (axis_b, point_b) = local(Ta), local(Tb)
-    own = str(joint.parent).rsplit("/", 1)[-1] == a  # the joint's own parent link
     if family == "prismatic":  # no point: any line along the axis is the same joint
-        return Relation(a, b, family, axis_a, None, axis_b, None, pitch, values, own)
-    return Relation(a, b, family, axis_a, point_a, axis_b, point_b, pitch, values, own)
+        return Relation(a, b, family, axis_a, None, axis_b, None, pitch, values)
+    return Relation(a, b, family, axis_a, point_a, axis_b, point_b, pitch, values)
 
 
 def kitchen_subtrees(steps: int = 20) -> list[Scene]:
@@ -119,6 +124,18 @@ def kitchen_subtrees(steps: int = 20) -> list[Scene]:
     if found != 23:  # pragma: no cover - the shipped kitchen has 23
         raise KineverseError(f"the kitchen's sub-trees hold {found} joints, not 23")
     return scenes
+
+
+def kitchen_whole(steps: int = 20) -> Scene:
+    """The whole kitchen as one scene: its root link and the 23 parts its joints move
+    (276 pairs), every joint opened and closed once, one after the other."""
+    model = Model()
+    root = load_urdf(model, assets.urdf("iai_kitchen"))
+    obj = model[root]
+    joints = [j for j in obj.joints.values() if j.dofs()]
+    links = [obj.root, *(str(j.child).rsplit("/", 1)[-1] for j in joints)]
+    moves = [(j.dofs()[0], j.limits.lower, j.limits.upper) for j in joints]
+    return _urdf_scene("kitchen", "kitchen", model, root, links, moves, {}, steps)
 
 
 def _erd(name: str) -> FilePath:

@@ -20,7 +20,7 @@ from typing import Any
 from ._estimation_eval import BASELINE, FULL, Level, run_scene
 from ._estimation_mechanisms import mechanisms
 from ._estimation_report import aggregate, plot, write_table
-from ._estimation_scenes import arm, kitchen_subtrees
+from ._estimation_scenes import arm, kitchen_subtrees, kitchen_whole
 
 __all__ = [
     "DEFAULT_LEVELS", "GROUPS", "METHODS", "evaluate", "levels_with_outliers", "main", "scenes"
@@ -41,10 +41,13 @@ def levels_with_outliers(noise: Sequence[tuple[float, float]], outliers: float) 
     return out
 
 
-def scenes(groups: Sequence[str], steps: int) -> list[Any]:
-    """The scenes of ``groups`` with ``steps`` observations per joint motion."""
+def scenes(groups: Sequence[str], steps: int, kitchen: str = "subtrees") -> list[Any]:
+    """The scenes of ``groups`` with ``steps`` observations per joint motion; the kitchen
+    per articulated sub-tree or (``kitchen="whole"``) as one scene of 24 parts."""
     build: dict[str, Callable[[], list[Any]]] = {
-        "kitchen": lambda: kitchen_subtrees(steps),
+        "kitchen": lambda: (
+            [kitchen_whole(steps)] if kitchen == "whole" else kitchen_subtrees(steps)
+        ),
         "mechanisms": lambda: mechanisms(steps),
         "arms": lambda: [arm("panda", steps), arm("ur5", steps)],
     }
@@ -62,11 +65,16 @@ def _bar(total: int, progress: bool) -> Any:
 
 
 def evaluate(
-    levels: Sequence[Level], groups: Sequence[str], steps: int, seed: int, progress: bool
+    levels: Sequence[Level],
+    groups: Sequence[str],
+    steps: int,
+    seed: int,
+    progress: bool,
+    kitchen: str = "subtrees",
 ) -> list[dict[str, Any]]:
     """Every scene of ``groups`` at every level with both methods: one run per (level,
     method) with its scenes' scores."""
-    chosen = scenes(groups, steps)
+    chosen = scenes(groups, steps, kitchen)
     pairs = sum(len(s.poses) * (len(s.poses) - 1) // 2 for s in chosen)
     bar = _bar(pairs * len(levels) * len(METHODS), progress)
     runs = []
@@ -99,17 +107,20 @@ def main(
     out: str | FilePath = "estimation",
     progress: bool = True,
     plots: bool = True,
+    kitchen: str = "subtrees",
 ) -> dict[str, Any]:
     """Run every scene of ``groups`` at every level with both methods; write
     ``estimation.md``, ``summary.json`` and the plots into ``out``; return the summary."""
     levels = levels_with_outliers(noise, outliers)
-    runs = evaluate(levels, groups, steps, seed, progress)
+    runs = evaluate(levels, groups, steps, seed, progress, kitchen)
     outdir = FilePath(out)
     outdir.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {
         "steps": steps,
         "seed": seed,
         "groups": list(groups),
+        "kitchen": kitchen,
+        "families": {m: list(f) for m, f in METHODS.items()},
         "levels": [vars(lv) for lv in levels],
         "aggregate": aggregate(runs),
         "runs": runs,
