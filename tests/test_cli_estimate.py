@@ -172,3 +172,24 @@ def test_upload_sends_the_learned_model_to_a_real_server(server, cabinet_file, c
     assert main([*argv, "--prefix", "cab"]) == 1
     assert "cab exists already" in capsys.readouterr().err
     assert main([*argv, "--prefix", "cab2"]) == 0
+
+
+def test_a_part_sliding_on_a_table_is_planar_with_three_values(tmp_path, capsys):
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 2 * np.pi, 60)
+    x, y, yaw = 0.3 * np.sin(t), 0.2 * np.sin(2 * t + 0.5), 0.8 * np.sin(3 * t)
+    puck = np.tile(np.eye(4), (60, 1, 1))
+    puck[:, 0, 0] = puck[:, 1, 1] = np.cos(yaw)
+    puck[:, 0, 1], puck[:, 1, 0] = -np.sin(yaw), np.sin(yaw)
+    puck[:, :3, 3] = np.c_[x, y, np.full(60, 0.75)] + rng.normal(scale=0.001, size=(60, 3))
+    path = tmp_path / "table.jsonl"
+    write_observations(path, {"table": np.tile(np.eye(4), (60, 1, 1)), "puck": puck}, t)
+    argv = ["estimate", str(path), "--sigma-position", "0.002", "--sigma-deg", "0.5"]
+    assert main([*argv, "--json", "--out", str(tmp_path / "table.json")]) == 0
+    (edge,) = json.loads(capsys.readouterr().out)["edges"]
+    assert edge["family"] == "planar" and abs(abs(edge["axis"][2]) - 1) < 0.01
+    assert len(edge["values"]) == 60 and len(edge["values"][0]) == 3
+    assert len(edge["range"][0]) == 3
+    assert Model.load(json.loads((tmp_path / "table.json").read_text())).has("table")
+    assert main(argv) == 0
+    assert "table -> puck: planar" in capsys.readouterr().out

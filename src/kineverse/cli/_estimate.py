@@ -117,12 +117,14 @@ def _edge(edge: Any) -> dict[str, Any]:
         pitch=round(fit.pitch, 6) if fit.family == "screw" else None,
         offset=[vec(r) for r in fit.offset[:3]],
         std={k: round(float(v), 6) for k, v in fit.std.items()},
-        range=[round(float(q.min()), 6), round(float(q.max()), 6)] if len(q) else None,
+        range=[np.round(q.min(axis=0), 6).tolist(), np.round(q.max(axis=0), 6).tolist()]
+        if len(q)
+        else None,
         inliers=round(float(fit.inliers.mean()), 4),
         rms_position_m=round(float(np.sqrt(np.mean(res[:, 0] ** 2))), 6),
         rms_rotation_deg=round(float(np.degrees(np.sqrt(np.mean(res[:, 1] ** 2)))), 4),
         bic=round(fit.bic, 3),
-        values=vec(fit.values),
+        values=np.round(fit.values, 6).tolist(),
     )
     return row
 
@@ -143,7 +145,11 @@ def _print_table(result: Any) -> None:
         if fit.family == "screw":
             text += f", pitch {fit.pitch:.4f} m/rad"
         q = fit.values[fit.inliers]
-        if fit.family != "fixed" and len(q):
+        if fit.family == "planar" and len(q):
+            lo, hi = q.min(axis=0), q.max(axis=0)
+            text += f", x [{lo[0]:.3f}, {hi[0]:.3f}] m, y [{lo[1]:.3f}, {hi[1]:.3f}] m"
+            text += f", θ [{lo[2]:.3f}, {hi[2]:.3f}] rad"
+        elif fit.family != "fixed" and len(q):
             unit = "m" if fit.family == "prismatic" else "rad"
             text += f", range [{q.min():.3f}, {q.max():.3f}] {unit}"
         print(text + f", {fit.inliers.mean():.0%} inliers")
@@ -256,7 +262,8 @@ def add_commands(commands: Any) -> None:
     p = commands.add_parser(
         "estimate",
         help="learn an articulation model from observed poses (JSON lines or MCAP)",
-        description="Fit fixed, prismatic, revolute and screw joints between every pair of "
+        description="Fit every joint family (fixed, prismatic, revolute, screw, planar) "
+        "between every pair of "
         "observed parts (sample consensus, robust least squares, BIC), take the minimum "
         "spanning tree as the structure and print each edge; optionally save the learned "
         "model or upload it to a server. OBS_FILE is JSON lines, one observation per line: "
@@ -279,7 +286,7 @@ def add_commands(commands: Any) -> None:
     )  # fmt: skip
     p.add_argument(
         "--families", default=None, metavar="F,G,...",
-        help="candidate families (default: fixed,prismatic,revolute,screw)",
+        help="candidate families (default: all, kineverse.estimation.FAMILIES)",
     )  # fmt: skip
     p.add_argument(
         "--sigma-position", type=float, default=None, metavar="M",
