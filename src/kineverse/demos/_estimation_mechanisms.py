@@ -8,7 +8,7 @@ import numpy as np
 
 from . import fourbar
 from ._estimation_truth import Relation, Scene, strokes
-from .gallery import CRANK_R, ROD_D
+from ._gallery_mechanisms import CRANK_R, ROD_D
 
 __all__ = ["FEATURED", "SCREW_PITCH", "hinge", "mechanisms"]
 
