@@ -8,14 +8,19 @@ scenario at the highest α, which the thesis could not run ("the noise in the tr
 configuration leads the behavior to constantly believe that some part of the kitchen has
 been left open").
 
-Run: ``python bench/kitchen_bench.py --json [--robots pr2 fetch-omni] [--alphas 0 0.01 0.03]
-[--interval 30] [--peer]``
+Each row also carries the behaviour's loop figures (``tidy_loop``: robot states dropped,
+cycle p99, the largest gap between the simulator's states) and the JSON the load average
+at the start and the end (the machine is shared).
+
+Run: ``python bench/kitchen_bench.py --json [--robots pr2 fetch-omni fetch]
+[--alphas 0 0.01 0.03] [--interval 30] [--peer]`` (``fetch``: the differential drive)
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 from pathlib import Path
@@ -48,7 +53,7 @@ def openings(interval: float) -> list[Opening]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--robots", nargs="+", default=["pr2", "fetch-omni"])
+    parser.add_argument("--robots", nargs="+", default=["pr2", "fetch-omni", "fetch"])
     parser.add_argument("--alphas", nargs="+", type=float, default=[0.0, 0.01, 0.03])
     parser.add_argument("--interval", type=float, default=30.0, help="sim s between openings")
     parser.add_argument("--realtime-factor", type=float, default=1.0)
@@ -59,6 +64,7 @@ def main() -> int:
     scenario = openings(args.interval)
     duration = scenario[-1].t + 1.5 * args.interval  # the last opening gets time too
     runs, peers = [], []
+    load_start = [round(x, 2) for x in os.getloadavg()]
     plan = [(r, a, False) for r in args.robots for a in args.alphas]
     if args.peer:
         plan += [(r, max(args.alphas), True) for r in args.robots]
@@ -78,9 +84,16 @@ def main() -> int:
             tidy_options=("--prepare", *(THESIS_RULES if thesis else ())),
         )
         row = {k: report[k] for k in KEYS}
+        loop = report.get("tidy", {})
+        row["tidy_loop"] = {
+            "dropped": loop.get("dropped"),
+            "cycle_ms_p99": round(loop.get("cycle_ms", {}).get("p99", 0.0), 3),
+            "arrival_gap_ms_max": round(loop.get("arrival_gap_ms", {}).get("max", 0.0), 1),
+        }
         (peers if thesis else runs).append(row)
         print(f"kitchen_bench: {json.dumps(row)}", file=sys.stderr, flush=True)
     result = {"runs": runs} | ({"thesis_rules_peer": peers} if peers else {})
+    result["load_average"] = {"start": load_start, "end": [round(x, 2) for x in os.getloadavg()]}
     print(json.dumps(result) if args.json else json.dumps(result, indent=1))
     return 0
 

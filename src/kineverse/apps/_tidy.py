@@ -52,7 +52,9 @@ class TidyBehaviour:
     its part ``push_past`` beyond the closed limit (against the stop); it ends closed,
     after ``push_timeout`` s ("gave up") or after ``fail_after`` s of failed solves
     ("failed"), and a part that gave up or failed is tried again after the other open
-    ones. :meth:`stats` holds the loop's figures (commands, dropped states, times).
+    ones. Every robot state is answered in arrival order (one that waited behind another
+    too); only states more than ``backlog`` behind the newest are dropped. :meth:`stats`
+    holds the loop's figures (commands, dropped states, times).
     """
 
     def __init__(
@@ -66,6 +68,7 @@ class TidyBehaviour:
         push_timeout: float = 60.0,
         push_past: float = 0.05,
         fail_after: float = 1.0,
+        backlog: int = 25,
         timeout: float = 10.0,
         backend: Any = "c",
         prepare: bool = False,
@@ -110,8 +113,13 @@ class TidyBehaviour:
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self._pending: tuple[float, dict[str, float], float] | None = None
-        self.dropped = 0  # robot states a newer one replaced before they were answered
+        # robot states in arrival order, each answered in turn (a state that waited behind
+        # another is still answered: the sim's joint-state rate is the command rate)
+        self._pending: deque[tuple[float, dict[str, float], float]] = deque()
+        self.backlog = backlog
+        self.dropped = 0  # states older than ``backlog`` newer ones, never answered
+        self._gaps: deque[float] = deque(maxlen=5000)  # between robot states' arrivals [ms]
+        self._arrived = 0.0
         self._latency: deque[float] = deque(maxlen=5000)  # state arrival → tick [ms]
         self._cycle: deque[float] = deque(maxlen=5000)  # tick → command sent [ms]
         name = setup.prefix.rsplit("/", 1)[-1]
@@ -131,9 +139,15 @@ class TidyBehaviour:
             return
         stamp = float(doc.get("stamp", 0.0))
         if any(n.startswith(f"{self.setup.prefix}/") for n in values):
+            now = time.perf_counter()
             with self._lock:
-                self.dropped += self._pending is not None
-                self._pending = (stamp, values, time.perf_counter())
+                if self._arrived:
+                    self._gaps.append((now - self._arrived) * 1e3)
+                self._arrived = now
+                self._pending.append((stamp, values, now))
+                while len(self._pending) > self.backlog:
+                    self._pending.popleft()
+                    self.dropped += 1
             self._wake.set()
         elif any(n.startswith(f"{self.object}/") for n in values):
             sd = dict(zip(values, doc.get("sigma") or [0.0] * len(values), strict=False))
@@ -155,17 +169,17 @@ class TidyBehaviour:
             if not self._wake.wait(0.2):
                 continue
             self._wake.clear()
-            with self._lock:
-                pending, self._pending = self._pending, None
-            if pending is None:
-                continue
-            stamp, values, arrived = pending
-            begin = time.perf_counter()
-            self._latency.append((begin - arrived) * 1e3)
-            try:
-                self._tick(stamp, values)
-            except Exception as exc:  # keep serving; say what went wrong
-                warnings.warn(f"tidy: {type(exc).__name__}: {exc}", RuntimeWarning, stacklevel=1)
+            while not self._stop.is_set():
+                with self._lock:
+                    if not self._pending:
+                        break
+                    stamp, values, arrived = self._pending.popleft()
+                self._latency.append((time.perf_counter() - arrived) * 1e3)
+                try:
+                    self._tick(stamp, values)
+                except Exception as exc:  # keep serving; say what went wrong
+                    what = f"{type(exc).__name__}: {exc}"
+                    warnings.warn(f"tidy: {what}", RuntimeWarning, stacklevel=1)
 
     def _tick(self, stamp: float, values: dict[str, float]) -> None:
         begin = time.perf_counter()
@@ -273,8 +287,9 @@ class TidyBehaviour:
                 warnings.warn(f"tidy: cannot push {dof}: {exc}", RuntimeWarning, stacklevel=2)
 
     def stats(self) -> dict[str, Any]:
-        """Commands sent, robot states dropped (a newer one came first), and p50/p99 [ms]
-        of the solve, of a state's wait for the loop and of the whole cycle."""
+        """Commands sent, robot states dropped (more than ``backlog`` newer ones came
+        first), and p50/p99 [ms] of the solve, of a state's wait for the loop, of the
+        whole cycle and of the gaps between the robot states' arrivals."""
 
         def p(values: Any) -> dict[str, float]:
             ms = np.array(values) if len(values) else np.zeros(1)
@@ -285,6 +300,7 @@ class TidyBehaviour:
             "dropped": self.dropped,
             "solve_ms": p(self.solve_ms[-5000:]),
             "latency_ms": p(self._latency),
+            "arrival_gap_ms": p(self._gaps) | {"max": max(self._gaps, default=0.0)},
             "cycle_ms": p(self._cycle),
             "target": self.target,
             "triggers": sum(e["event"] == "trigger" for e in self.events),

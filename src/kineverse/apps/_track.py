@@ -107,22 +107,27 @@ class TrackerNode:
         self._wake.set()
 
     def _loop(self) -> None:
-        period = 1.0 / self.rate
+        """Update on the newest observation, at most ``rate`` times a second: the next
+        update is due one period after the last one was due (absolute deadlines, so the
+        time an update takes is not added to the period)."""
+        period, due = 1.0 / self.rate, time.monotonic()
         while not self._stop.is_set():
+            now = time.monotonic()
+            if now < due:
+                self._stop.wait(due - now)
+                continue
             if not self._wake.wait(0.2):
                 continue
+            due = max(due + period, time.monotonic() - period)
             self._wake.clear()
             with self._lock:
                 latest, self._latest = self._latest, None
             if latest is None:
                 continue
-            start = time.perf_counter()
             try:
                 self.update(*latest)
             except KineverseError as exc:
                 warnings.warn(f"tracker: {exc}", RuntimeWarning, stacklevel=1)
-            spent = time.perf_counter() - start
-            self._stop.wait(max(0.0, period - spent))
 
     def update(self, stamp: float, poses: dict[Any, np.ndarray]) -> dict[str, float]:
         """One tracker update from observed poses; publishes and returns the estimate."""

@@ -212,6 +212,12 @@ def _add_sim(commands: Any) -> None:
 
 
 def _serve_until_stopped(node: Any, session: Any, what: str) -> int:
+    import gc
+
+    # the models and compiled controllers are built: keep them out of the collector's
+    # full passes, which otherwise stall a control cycle for tens of milliseconds
+    gc.collect()
+    gc.freeze()
     stop = threading.Event()
     _stop_on_signal(stop.set)
     print(f"kineverse: {what}", file=sys.stderr, flush=True)
