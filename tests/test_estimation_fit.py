@@ -58,7 +58,7 @@ def test_a_box_sliding_on_a_table_is_planar_with_the_tables_normal():
     assert edge.fit.values.shape == (150, 3) and edge.fit.std["axis_deg"] < 2.0
     # the planar fit is better than any 1-DoF family by far; θ spans the turn of 1.2 rad
     assert edge.fit.bic < min(f.bic for n, f in edge.candidates.items() if n != "planar")
-    assert np.ptp(np.abs(edge.fit.values[edge.fit.inliers, 2])) == pytest.approx(1.2, abs=0.1)
+    assert np.ptp(edge.fit.values[edge.fit.inliers, 2]) == pytest.approx(1.2, abs=0.1)
     from kineverse.estimation._estimate import _invert
 
     back = _invert(edge)
@@ -205,3 +205,32 @@ def test_motion_below_the_noise_is_fixed():
     drawer = slide_poses(np.array([1.0, 0, 0]), pose(t=(0.3, 0, 0)), q)
     obs = {"base": noisy(np.repeat(np.eye(4)[None], n, 0), rng), "drawer": noisy(drawer, rng)}
     assert estimate_articulation(obs, noise=NOISE).edges[0].family == "fixed"
+
+
+def test_many_parts_moving_in_turn_keep_their_structure_and_skip_most_pairs():
+    """Seven drawers and doors opened one after the other, 10 % outliers per part: only
+    the base–part pairs and a few others are fitted in full."""
+    rng = np.random.default_rng(11)
+    joints, per = 7, 30
+    n = joints * per
+    base = pose((0, 0, 0.3), (1, 2, 0))
+    obs, truth = {"base": base[None].repeat(n, 0)}, {}
+    for j in range(joints):
+        rest = pose(rng.normal(size=3) * 0.2, rng.uniform(-0.5, 0.5, size=3))
+        q = open_close(0, 1.0, n, j, slots=joints)
+        if j % 2:
+            axis = unit(rng.normal(size=3) * 0.1 + [1, 0, 0])
+            obs[f"p{j}"] = base @ slide_poses(axis, rest, 0.4 * q)
+            truth[f"p{j}"] = "prismatic"
+        else:
+            axis = unit(rng.normal(size=3) * 0.1 + [0, 0, 1])
+            hinge = rest[:3, 3] + rng.normal(size=3) * 0.2
+            obs[f"p{j}"] = base @ screw_poses(axis, hinge, 0.0, rest, 1.4 * q)
+            truth[f"p{j}"] = "revolute"
+    obs = {k: noisy(v, rng, outliers=0.1) for k, v in obs.items()}
+    result = estimate_articulation(obs, noise=NOISE, root="base")
+    assert {(e.parent, e.child, e.family) for e in result.edges} == {
+        ("base", p, f) for p, f in truth.items()
+    }
+    compound = [e for e in result.pairs.values() if "compound" in e.reason]
+    assert len(compound) >= 15  # of the 21 pairs of moving parts

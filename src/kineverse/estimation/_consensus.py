@@ -129,15 +129,36 @@ def _candidate(family, obs, sample, noise):
     return axis, origin, along / theta if family == "screw" else 0.0
 
 
-def consensus(family: str, obs: np.ndarray, noise, rng: np.random.Generator) -> tuple | None:
+def consensus(
+    family: str,
+    obs: np.ndarray,
+    noise,
+    rng: np.random.Generator,
+    moving: np.ndarray | None = None,
+) -> tuple | None:
     """MSAC: the (axis, origin, pitch, offset, q) of the minimal sample whose truncated
-    cost is lowest, or None if no sample shows enough motion. Samples are scored on a
-    random subset of the observations (at most 64, in time order)."""
-    subset = np.sort(rng.choice(len(obs), size=min(_SCORED, len(obs)), replace=False))
-    part = obs[subset]
+    cost is lowest, or None if no sample shows enough motion.
+
+    A joint that moves in a small share of the observations (one drawer among twenty
+    parts) would rarely be sampled: with ``moving`` (indices of observations away from
+    the rest pose) every other sample takes its second and third pose from those. Samples
+    are scored on a subset: at most 64 observations, half of them moving ones."""
+    n = len(obs)
+    focus = moving if moving is not None and len(moving) >= 2 else None
+    subset = rng.choice(n, size=min(_SCORED, n), replace=False)
+    if focus is not None:
+        subset = np.union1d(
+            subset[: _SCORED // 2], rng.choice(focus, min(_SCORED // 2, len(focus)))
+        )
+    part = obs[np.sort(subset)]
     best, best_cost = None, np.inf
-    for _ in range(_SAMPLES):
-        sample = rng.choice(len(obs), size=3, replace=False)
+    for s in range(_SAMPLES):
+        if focus is not None and s % 2 == 0:
+            sample = np.r_[rng.integers(n), rng.choice(focus, size=2, replace=len(focus) < 3)]
+            if sample[0] in sample[1:] or sample[1] == sample[2]:
+                continue
+        else:
+            sample = rng.choice(n, size=3, replace=False)
         cand = _candidate(family, obs, sample, noise)
         if cand is None:
             continue

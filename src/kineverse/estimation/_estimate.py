@@ -14,7 +14,7 @@ from ..errors import EstimationError
 from ._consensus import values
 from ._families import FAMILIES, TRUNCATION, FamilyFit, Noise, chi2, errors, fit_family
 from ._observations import relative_poses, validate_observations
-from ._pairs import compound_pairs, moving
+from ._pairs import compound_pairs, moving, wild_steps
 
 __all__ = ["Articulation", "Edge", "estimate_articulation"]
 
@@ -94,8 +94,11 @@ def _select(
     """The best identifiable family of a pair (``noise``: the pair's, ``fixed``: its
     fixed fit if already made)."""
     fits = {}
+    if fixed is None and "fixed" in families:
+        fixed = fit_family("fixed", rel, noise)
+    rest = None if fixed is None else fixed.offset
     for family in families:
-        fit = fixed if family == "fixed" and fixed is not None else fit_family(family, rel, noise)
+        fit = fixed if family == "fixed" else fit_family(family, rel, noise, rest=rest)
         if fit is not None:
             fits[family] = fit
     if not fits:
@@ -177,13 +180,15 @@ def _pair_edges(
     compound pairs none (:mod:`._pairs`)."""
     parts = tuple(poses)
     rels, noises, fixed, masks = {}, {}, {}, {}
+    wild = {p: wild_steps(poses[p], noise) for p in parts} if prune else {}
     for a, b in combinations(parts, 2):
         rel = relative_poses(poses[a], poses[b])
         rels[(a, b)], noises[(a, b)] = rel, pair_noise(noise, rel)
         if prune:
             still = fit_family("fixed", rel, noises[(a, b)])
             assert still is not None  # the fixed family always fits
-            fixed[(a, b)], masks[(a, b)] = still, moving(rel, still.offset, noises[(a, b)])
+            masks[(a, b)] = moving(rel, still.offset, noises[(a, b)], wild[a] | wild[b])
+            fixed[(a, b)] = still
     compound = compound_pairs(parts, masks, _MIN_MOVING) if prune else {}
     todo: Iterable[tuple[str, str]] = rels
     if progress:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._consensus import TRUNCATION, chi2, consensus, errors, predict, values
+from ._pairs import moving
 from ._refine import refine
 
 __all__ = ["FAMILIES", "TRUNCATION", "FamilyFit", "Noise", "chi2", "errors", "fit_family"]
@@ -43,8 +44,8 @@ class FamilyFit:
     ``axis`` (unit, parent frame; the plane's normal for planar; None for fixed),
     ``origin`` (a point on the axis, parent frame; revolute and screw only, the point
     nearest the parent's origin), ``pitch`` [m/rad] (screw), ``offset`` (T at q = 0),
-    ``values`` (q per observation, 0 at the first inlier; m or rad; for planar (n, 3)
-    rows x, y, θ along the plane axes that
+    ``values`` (q per observation, 0 at the rest: the pose that explains most of them;
+    m or rad; for planar (n, 3) rows x, y, θ along the plane axes that
     :meth:`~kineverse.kinematics.PlanarJoint.plane_axes` gives for the normal),
     ``residuals`` ((n, 2): position [m], rotation [rad] error per observation),
     ``inliers``, ``cost`` (−2 log-likelihood up to a constant, outliers truncated at
@@ -88,11 +89,14 @@ def _fit_fixed(obs: np.ndarray, noise: Noise, rng: np.random.Generator) -> tuple
     return offset, {}
 
 
-def _fit_moving(family: str, obs: np.ndarray, noise: Noise, rng: np.random.Generator):
-    """Sample consensus, then robust least squares over the parameters and the inliers'
-    joint values, repeated once if the refined fit changes which observations are
-    inliers; outliers' joint values are their closed-form best for the final parameters."""
-    start = consensus(family, obs, noise, rng)
+def _fit_moving(
+    family: str, obs: np.ndarray, noise: Noise, rng: np.random.Generator, rest: np.ndarray
+):
+    """Sample consensus (guided to the observations away from ``rest``), then robust
+    least squares over the parameters and the inliers' joint values, repeated once if the
+    refined fit changes which observations are inliers; outliers' joint values are their
+    closed-form best for the final parameters."""
+    start = consensus(family, obs, noise, rng, np.flatnonzero(moving(obs, rest, noise)))
     if start is None:
         return None
     axis, origin, pitch, offset, q = start
@@ -111,33 +115,58 @@ def _fit_moving(family: str, obs: np.ndarray, noise: Noise, rng: np.random.Gener
     return axis, origin, pitch, offset, q, fit.std(family)
 
 
-def fit_family(family: str, obs: np.ndarray, noise: Noise, seed: int = 0) -> FamilyFit | None:
-    """Fit ``family`` to the (n, 4, 4) relative poses ``obs``; None if no minimal sample
-    shows enough motion for it (e.g. a revolute joint on observations that do not turn)."""
+def _rest_candidates(q: np.ndarray) -> np.ndarray:
+    """Joint values that may be the rest: 17 quantiles of the inliers' (rows for planar)."""
+    if len(q) == 0:
+        return np.zeros((1, *q.shape[1:]))
+    order = np.argsort(q if q.ndim == 1 else np.linalg.norm(q - np.median(q, axis=0), axis=1))
+    return q[order[np.linspace(0, len(q) - 1, 17).astype(int)]]
+
+
+def fit_family(
+    family: str,
+    obs: np.ndarray,
+    noise: Noise,
+    seed: int = 0,
+    *,
+    rest: np.ndarray | None = None,
+) -> FamilyFit | None:
+    """Fit ``family`` to the (n, 4, 4) relative poses ``obs`` (a time series); None if
+    no minimal sample shows enough motion for it (e.g. a revolute joint on observations
+    that do not turn). ``rest``: the pair's rest pose (the fixed fit's offset) if known;
+    the consensus samples the observations that move away from it."""
     rng = np.random.default_rng(seed)
     if family == "fixed":
         offset, std = _fit_fixed(obs, noise, rng)
         axis = origin = None
         pitch, q = 0.0, np.zeros(len(obs))
     else:
-        found = _fit_moving(family, obs, noise, rng)
+        if rest is None:
+            rest = _fit_fixed(obs, noise, np.random.default_rng(seed))[0]
+        found = _fit_moving(family, obs, noise, rng, rest)
         if found is None:
             return None
         axis, origin, pitch, offset, q, std = found
-        # joint value 0 at the first inlier: F ← M(q₀) F
-        err = errors(predict(family, axis, origin, pitch, offset, q), obs)
-        first = int(np.argmax(chi2(err, noise) < TRUNCATION))
-        offset = predict(family, axis, origin, pitch, offset, q[first : first + 1])[0]
-        q = q - q[first]
     err = errors(predict(family, axis, origin, pitch, offset, q), obs)
     sq = chi2(err, noise)
     rho = np.minimum(sq, TRUNCATION)
     log_n = float(np.log(len(obs)))
     if family != "fixed":
         # an observation's own joint values cost log n each, paid only where the rest pose
-        # (q = 0) does not explain it: noise alone does not buy a moving joint
-        rest = chi2(errors(np.repeat(offset[None], len(obs), 0), obs), noise)
-        rho = np.minimum(np.minimum(rest, TRUNCATION), rho + _DOFS[family] * log_n)
+        # does not explain it: noise alone does not buy a moving joint. The rest is the
+        # joint value (among the inliers' quantiles) that explains the most; it becomes
+        # q = 0: F ← M(q_rest) F
+        price = _DOFS[family] * log_n
+        best = None
+        for q_rest in _rest_candidates(q[sq < TRUNCATION]):
+            pose = predict(family, axis, origin, pitch, offset, q_rest[None])[0]
+            at_rest = chi2(errors(np.repeat(pose[None], len(obs), 0), obs), noise)
+            total = np.minimum(np.minimum(at_rest, TRUNCATION), rho + price)
+            if best is None or total.sum() < best[0].sum():
+                best = (total, pose, q_rest)
+        assert best is not None
+        rho, offset, q_rest = best
+        q = q - q_rest
     cost = float(rho.sum())
     k = _PARAMS[family]
     return FamilyFit(

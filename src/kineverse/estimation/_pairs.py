@@ -1,13 +1,15 @@
 """Cheap tests that spare pairs of parts the full fitting.
 
 Each pair's motion is summarised by *when* it moves: the observations whose relative
-pose differs significantly from the pair's rest pose (the fixed fit), median-filtered
-over five time steps so that isolated outliers do not count as motion. Then
+pose differs significantly from the pair's rest pose (the fixed fit). Time steps where
+either part's pose leaves the path between its neighbours in time are outliers and take their
+neighbours' verdict, and the series is median-filtered over nine time steps, so that
+outliers do not count as motion. Then
 
 * a pair that never moves is fixed (only the fixed family is fitted);
-* a pair (a, b) that moves when a–c or c–b moves (and only then; 20 % tolerance), for
-  some third part c, while a–c and c–b move at different times (overlap ≤ 10 %), is a
-  *compound* of those two motions. In the
+* a pair (a, b) that moves when a–c or c–b moves, and only then (each run of motion of
+  one overlaps the other's), for some third part c, while a–c and c–b move at different
+  times (overlap ≤ 10 %), is a *compound* of those two motions. In the
   spanning tree its edge is never needed: it closes the cycle a–c–b and explains more
   motion than either of the other two, so its BIC per observation is the largest. It is
   reported as not identifiable with that reason instead of being fitted.
@@ -17,25 +19,60 @@ Both tests look only at the time series, so they cost one fixed fit per pair.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from ._consensus import TRUNCATION, chi2, errors
 
-__all__ = ["compound_pairs", "moving"]
+__all__ = ["compound_pairs", "moving", "wild_steps"]
 
-_WINDOW = 5
+_WINDOW = 9  # at 10 % outliers per part (19 % per pair) five of nine are rarely wild
 
 
-def moving(rel: np.ndarray, rest: np.ndarray, noise) -> np.ndarray:
+def moving(
+    rel: np.ndarray, rest: np.ndarray, noise, ignore: np.ndarray | None = None
+) -> np.ndarray:
     """(n,) bool: where the (n, 4, 4) relative poses ``rel`` move away from ``rest``
-    beyond the noise, median-filtered over :data:`_WINDOW` time steps."""
-    far = (chi2(errors(np.repeat(rest[None], len(rel), 0), rel), noise) > TRUNCATION).astype(float)
+    beyond the noise, median-filtered over :data:`_WINDOW` time steps; steps in
+    ``ignore`` (outliers) take their neighbours' verdict."""
+    far = chi2(errors(np.repeat(rest[None], len(rel), 0), rel), noise) > TRUNCATION
+    values = far.astype(float)
+    if ignore is not None and ignore.any() and not ignore.all():
+        values[ignore] = np.nan
     pad = _WINDOW // 2
-    padded = np.pad(far, pad, mode="edge")
-    windows = np.lib.stride_tricks.sliding_window_view(padded, _WINDOW)
-    return np.median(windows, axis=1) > 0.5
+    windows = np.lib.stride_tricks.sliding_window_view(np.pad(values, pad, mode="edge"), _WINDOW)
+    if not np.isnan(values).any():
+        return np.median(windows, axis=1) > 0.5
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN window: not moving
+        return np.nan_to_num(np.nanmedian(windows, axis=1)) > 0.5
+
+
+def wild_steps(poses: np.ndarray, noise) -> np.ndarray:
+    """(n,) bool: the time steps where a part's (n, 4, 4) observed ``poses`` leave the
+    path between their neighbours: for k = 1 and 2 steps on each side, the detour
+    d(t−k, t) + d(t, t+k) − d(t−k, t+k) exceeds twice the outlier distance (d: the
+    noise-normalised distance √χ²). Smooth motion makes no detour, a turn-around a
+    small one, an outlier one of twice its jump."""
+    n = len(poses)
+    wild = np.zeros(n, dtype=bool)
+    if n < 5:
+        return wild
+    twice = type(noise)(position=noise.position * np.sqrt(2), rotation=noise.rotation * np.sqrt(2))
+
+    def dist(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.sqrt(chi2(errors(x, y), twice))
+
+    limit = 2 * np.sqrt(TRUNCATION)
+    both = np.ones(n - 4, dtype=bool)
+    mid = poses[2:-2]
+    for k in (1, 2):
+        before, after = poses[2 - k : n - 2 - k], poses[2 + k : n - 2 + k]
+        both &= dist(before, mid) + dist(mid, after) - dist(before, after) > limit
+    wild[2:-2] = both
+    return wild
 
 
 def compound_pairs(
@@ -50,22 +87,31 @@ def compound_pairs(
 
     found = {}
     for (a, b), m_ab in masks.items():
-        size = int(m_ab.sum())
-        if size < 2 * min_moving:
+        if m_ab.sum() < 2 * min_moving:
             continue
-        # tolerances: motion onsets cross the noise threshold a few steps apart per pair
-        overlap, mismatch = max(3, int(0.1 * size)), max(3, int(0.2 * size))
         for c in parts:
             if c in (a, b):
                 continue
             m_ac, m_cb = mask(a, c), mask(c, b)
-            if m_ac.sum() < min_moving or m_cb.sum() < min_moving:
+            small = min(int(m_ac.sum()), int(m_cb.sum()))
+            if small < min_moving or (m_ac & m_cb).sum() > max(3, 0.1 * small):
                 continue
-            if (m_ac & m_cb).sum() > overlap or (m_ab ^ (m_ac | m_cb)).sum() > mismatch:
-                continue
-            found[(a, b)] = (
-                f"{a} -> {b} moves as {a} -> {c} and {c} -> {b} at different times: "
-                "a compound of two joints, not one"
-            )
-            break
+            either = m_ac | m_cb
+            if _touches(m_ab, either) and _touches(m_ac, m_ab) and _touches(m_cb, m_ab):
+                found[(a, b)] = (
+                    f"{a} -> {b} moves as {a} -> {c} and {c} -> {b} at different times: "
+                    "a compound of two joints, not one"
+                )
+                break
     return found
+
+
+def _touches(x: np.ndarray, y: np.ndarray) -> bool:
+    """Every run of True in ``x`` overlaps ``y`` (within two steps): the same motions,
+    whatever the noise threshold trims off their ends."""
+    grown = y.copy()
+    for shift in (1, 2):
+        grown[shift:] |= y[:-shift]
+        grown[:-shift] |= y[shift:]
+    edges = np.flatnonzero(np.diff(np.r_[0, x.astype(np.int8), 0]))
+    return all(grown[start:end].any() for start, end in zip(edges[::2], edges[1::2], strict=True))
