@@ -37,10 +37,11 @@ def test_the_compiled_jacobians_match_finite_differences(family):
 
 def sliding_box(rng, n=150, outliers=0.1):
     """A box pushed around on a tilted table: x, y and θ about the table's normal (its
-    z axis, returned)."""
+    z axis, returned), along a path that covers the plane (no 1-D curve explains it)."""
     table = pose((0.2, -0.1, 0.3), (0.5, 0.2, 0.7))
     t = np.linspace(0, 1, n)
-    x, y, theta = 0.3 * np.sin(2 * np.pi * t), 0.2 * np.sin(4 * np.pi * t), 1.2 * t
+    x, y = 0.3 * np.sin(6 * np.pi * t), 0.2 * np.sin(10 * np.pi * t)
+    theta = 0.6 * np.sin(4 * np.pi * t)
     rest = pose((0, 0, 0.4), (0.1, 0.0, 0.05))
     local = np.stack(
         [pose((0, 0, th), (xi, yi, 0)) @ rest for xi, yi, th in zip(x, y, theta, strict=True)]
@@ -56,7 +57,7 @@ def test_a_box_sliding_on_a_table_is_planar_with_the_tables_normal():
     assert edge.identifiable and edge.family == "planar", edge.reason
     assert axis_error_deg(edge.fit.axis, normal) < 2.0
     assert edge.fit.values.shape == (150, 3) and edge.fit.std["axis_deg"] < 2.0
-    # the planar fit is better than any 1-DoF family by far; θ spans the turn of 1.2 rad
+    # the planar fit is better than any 1-DoF family by far; θ spans the turns of 1.2 rad
     assert edge.fit.bic < min(f.bic for n, f in edge.candidates.items() if n != "planar")
     assert np.ptp(edge.fit.values[edge.fit.inliers, 2]) == pytest.approx(1.2, abs=0.1)
     from kineverse.estimation._estimate import _invert

@@ -4,7 +4,7 @@ a minimum spanning tree (Sturm, Stachniss and Burgard, JAIR 41, 2011)."""
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import combinations
 from typing import Any
 
@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import EstimationError
 from ._consensus import values
-from ._families import FAMILIES, TRUNCATION, FamilyFit, Noise, chi2, errors, fit_family
+from ._families import FAMILIES, PARAMS, TRUNCATION, FamilyFit, Noise, chi2, errors, fit_family
 from ._observations import relative_poses, validate_observations
 from ._pairs import compound_pairs, moving, wild_steps
 
@@ -78,7 +78,7 @@ def _doubt(fit: FamilyFit, noise: Noise) -> str:
     moved = (chi2(errors(rest, fit.poses()), noise) > TRUNCATION) & fit.inliers
     if moved.sum() < _MIN_MOVING:
         return f"no significant motion for a {fit.family} joint (beyond the noise)"
-    if not fit.std.get("axis_deg", np.inf) < _MAX_AXIS_STD_DEG:
+    if fit.family != "path" and not fit.std.get("axis_deg", np.inf) < _MAX_AXIS_STD_DEG:
         return f"the {fit.family} axis is not determined (1σ {fit.std['axis_deg']:.3g}°)"
     return ""
 
@@ -90,14 +90,17 @@ def _select(
     families: Sequence[str],
     noise: Noise,
     fixed: FamilyFit | None = None,
+    wild: np.ndarray | None = None,
 ) -> Edge:
     """The best identifiable family of a pair (``noise``: the pair's, ``fixed``: its
-    fixed fit if already made)."""
-    fits = {}
+    fixed fit if already made, ``wild``: its outlier steps if known)."""
+    fits: dict[str, FamilyFit] = {}
     if fixed is None and "fixed" in families:
         fixed = fit_family("fixed", rel, noise)
     rest = None if fixed is None else fixed.offset
-    for family in families:
+    for family in sorted(families, key=lambda f: f == "path"):  # the path last
+        if family == "path" and fits and not _path_may_win(fits, rel, noise, wild):
+            continue
         fit = fixed if family == "fixed" else fit_family(family, rel, noise, rest=rest)
         if fit is not None:
             fits[family] = fit
@@ -111,6 +114,22 @@ def _select(
     if why:
         return Edge(parent, child, None, fits, False, f"{parent} -> {child}: {why}")
     return Edge(parent, child, best, fits, True)
+
+
+def _path_may_win(
+    fits: Mapping[str, FamilyFit], rel: np.ndarray, noise: Noise, wild: np.ndarray | None
+) -> bool:
+    """Whether the path family could beat the best fit so far: it pays
+    Δk · log n more in the BIC and gains at most ~1 per extra parameter on inliers (noise)
+    and ``TRUNCATION`` per observation that moves but the best fit leaves an outlier (not
+    counting ``wild`` steps, outliers of a part)."""
+    best = min(fits.values(), key=lambda f: f.bic)
+    rest = best.poses()[:1] if best.family == "fixed" else best.offset[None]
+    unexplained = moving(rel, rest[0], noise, wild) & ~best.inliers
+    if wild is not None:
+        unexplained &= ~wild
+    extra = PARAMS["path"] - PARAMS[best.family]
+    return unexplained.sum() * TRUNCATION > extra * (np.log(len(rel)) - 1)
 
 
 def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:
@@ -141,6 +160,8 @@ def _invert_fit(fit: FamilyFit) -> FamilyFit:
     if fit.family == "planar":  # the plane coordinates of the inverse poses (θ flips sign)
         assert axis is not None
         q = values("planar", axis, None, 0.0, inv, np.linalg.inv(fit.poses()), None)
+    if fit.family == "path":  # the same curve, inverted pose by pose
+        return replace(fit, inverse=not fit.inverse)
     return FamilyFit(
         family=fit.family, offset=inv, values=q, residuals=fit.residuals,
         inliers=fit.inliers, cost=fit.cost, bic=fit.bic, axis=axis, origin=origin,
@@ -207,7 +228,10 @@ def _pair_edges(
                 reason = f"{a} -> {b}: no significant motion (beyond the noise)"
                 pairs[(a, b)] = Edge(a, b, None, {}, False, reason)
                 continue
-        pairs[(a, b)] = _select(a, b, rels[(a, b)], chosen, noises[(a, b)], fixed.get((a, b)))
+        outliers = (wild[a] | wild[b]) if prune else None
+        pairs[(a, b)] = _select(
+            a, b, rels[(a, b)], chosen, noises[(a, b)], fixed.get((a, b)), outliers
+        )
     return pairs
 
 

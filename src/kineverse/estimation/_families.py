@@ -14,17 +14,18 @@ import numpy as np
 
 from ._consensus import TRUNCATION, chi2, consensus, errors, predict, values
 from ._pairs import moving
+from ._path import KNOTS, fit_path, path_poses
 from ._refine import refine
 
-__all__ = ["FAMILIES", "TRUNCATION", "FamilyFit", "Noise", "chi2", "errors", "fit_family"]
+__all__ = ["FAMILIES", "PARAMS", "TRUNCATION", "FamilyFit", "Noise", "chi2", "errors", "fit_family"]
 
-FAMILIES = ("fixed", "prismatic", "revolute", "screw", "planar")
+FAMILIES = ("fixed", "prismatic", "revolute", "screw", "planar", "path")
 """The joint families :func:`fit_family` knows."""
 
 # parameters for the BIC: the rest pose F (6) and the family's own (axis 2, origin line 2,
 # pitch 1, plane normal 2); each observation that moves also pays for its joint values
-_PARAMS = {"fixed": 6, "prismatic": 8, "revolute": 10, "screw": 11, "planar": 8}
-_DOFS = {"fixed": 0, "prismatic": 1, "revolute": 1, "screw": 1, "planar": 3}
+PARAMS = {"fixed": 6, "prismatic": 8, "revolute": 10, "screw": 11, "planar": 8, "path": 6 * KNOTS}
+_DOFS = {"fixed": 0, "prismatic": 1, "revolute": 1, "screw": 1, "planar": 3, "path": 1}
 _SAMPLES = 30
 
 
@@ -53,6 +54,11 @@ class FamilyFit:
     explain pays log n for each of its joint values), ``bic`` (cost + the family's
     parameter count · log n) and ``std`` (1σ of ``axis_deg``, ``origin_m``, ``pitch``:
     the Gauss–Newton covariance on the inliers scaled by their residual variance).
+
+    The ``path`` family has ``controls`` (the B-spline's, in ``offset``'s frame, see
+    :mod:`kineverse.estimation._path`) and ``values`` s ∈ [0, 1] along the path; its
+    ``offset`` is the pair's rest pose (the spline's frame), ``inverse`` marks the fit
+    seen from the child.
     """
 
     family: str
@@ -66,10 +72,16 @@ class FamilyFit:
     origin: np.ndarray | None = None
     pitch: float = 0.0
     std: dict[str, float] = field(default_factory=dict)
+    controls: np.ndarray | None = None
+    inverse: bool = False
 
     def poses(self, values: np.ndarray | None = None) -> np.ndarray:
         """(n, 4, 4) relative poses the fit predicts at ``values`` (default: its own)."""
         q = self.values if values is None else np.asarray(values, dtype=float)
+        if self.family == "path":
+            assert self.controls is not None
+            out = path_poses(self.offset, self.controls, q)
+            return np.linalg.inv(out) if self.inverse else out
         return predict(self.family, self.axis, self.origin, self.pitch, self.offset, q)
 
 
@@ -136,18 +148,32 @@ def fit_family(
     that do not turn). ``rest``: the pair's rest pose (the fixed fit's offset) if known;
     the consensus samples the observations that move away from it."""
     rng = np.random.default_rng(seed)
+    axis = origin = controls = None
+    pitch, std = 0.0, {}
     if family == "fixed":
         offset, std = _fit_fixed(obs, noise, rng)
-        axis = origin = None
-        pitch, q = 0.0, np.zeros(len(obs))
+        q = np.zeros(len(obs))
     else:
         if rest is None:
             rest = _fit_fixed(obs, noise, np.random.default_rng(seed))[0]
-        found = _fit_moving(family, obs, noise, rng, rest)
-        if found is None:
-            return None
-        axis, origin, pitch, offset, q, std = found
-    err = errors(predict(family, axis, origin, pitch, offset, q), obs)
+        if family == "path":
+            path = fit_path(obs, noise, rest, rng)
+            if path is None:
+                return None
+            offset, controls, q, std = rest, path.controls, path.q, path.std
+        else:
+            found = _fit_moving(family, obs, noise, rng, rest)
+            if found is None:
+                return None
+            axis, origin, pitch, offset, q, std = found
+
+    def model(q: np.ndarray) -> np.ndarray:
+        if family == "path":
+            assert controls is not None
+            return path_poses(offset, controls, q)
+        return predict(family, axis, origin, pitch, offset, q)
+
+    err = errors(model(q), obs)
     sq = chi2(err, noise)
     rho = np.minimum(sq, TRUNCATION)
     log_n = float(np.log(len(obs)))
@@ -155,20 +181,21 @@ def fit_family(
         # an observation's own joint values cost log n each, paid only where the rest pose
         # does not explain it: noise alone does not buy a moving joint. The rest is the
         # joint value (among the inliers' quantiles) that explains the most; it becomes
-        # q = 0: F ← M(q_rest) F
+        # q = 0: F ← M(q_rest) F (the path keeps s, which is absolute)
         price = _DOFS[family] * log_n
         best = None
         for q_rest in _rest_candidates(q[sq < TRUNCATION]):
-            pose = predict(family, axis, origin, pitch, offset, q_rest[None])[0]
+            pose = model(q_rest[None])[0]
             at_rest = chi2(errors(np.repeat(pose[None], len(obs), 0), obs), noise)
             total = np.minimum(np.minimum(at_rest, TRUNCATION), rho + price)
             if best is None or total.sum() < best[0].sum():
                 best = (total, pose, q_rest)
         assert best is not None
-        rho, offset, q_rest = best
-        q = q - q_rest
+        rho = best[0]
+        if family != "path":
+            offset, q = best[1], q - best[2]
     cost = float(rho.sum())
-    k = _PARAMS[family]
+    k = PARAMS[family]
     return FamilyFit(
         family=family,
         offset=offset,
@@ -181,4 +208,5 @@ def fit_family(
         origin=origin,
         pitch=float(pitch),
         std=std,
+        controls=controls,
     )

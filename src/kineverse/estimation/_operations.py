@@ -11,6 +11,7 @@ from ..kinematics import (
     FixedJoint,
     Joint,
     Limits,
+    PathJoint,
     PlanarJoint,
     PrismaticJoint,
     RevoluteJoint,
@@ -19,6 +20,7 @@ from ..kinematics import (
 )
 from ..model import Append, Change, Create, Model, Path, PathLike
 from ._estimate import Articulation, Edge
+from ._path import breaks, power_form
 
 __all__ = ["add_articulation", "articulation_operations"]
 
@@ -53,6 +55,22 @@ def _joints(edge: Edge, prefix: Path) -> list[tuple[str, Joint]]:
         ]
     q = fit.values[fit.inliers]
     limits = Limits(lower=float(q.min()), upper=float(q.max()))
+    if fit.family == "path":  # F · M(s), or seen from the child M(s)⁻¹ · F⁻¹
+        assert fit.controls is not None
+        coefficients = tuple(tuple(row) for row in power_form(fit.controls).tolist())
+        spans = tuple(breaks().tolist())
+        if not fit.inverse:
+            path = PathJoint(name, parent, child, fit.offset, spans, coefficients, limits=limits)
+            return [(edge.child, path)]
+        pivot = f"{edge.child}__path"
+        path = PathJoint(
+            name, parent, links / pivot, np.eye(4), spans, coefficients, limits, reverse=True
+        )
+        rest = np.linalg.inv(fit.offset)
+        return [
+            (pivot, path),
+            (edge.child, FixedJoint(f"{name}__offset", links / pivot, child, origin=rest)),
+        ]
     if fit.family == "prismatic":
         a = fit.offset[:3, :3].T @ fit.axis
         axis = (float(a[0]), float(a[1]), float(a[2]))
@@ -83,7 +101,9 @@ def articulation_operations(articulation: Articulation, prefix: PathLike) -> lis
     ``connect <parent link> <child link>`` as for a URDF. A revolute or screw edge gets a
     frame ``<part>__axis`` on its axis and a fixed joint ``<part>__offset`` to the part;
     a planar edge a :class:`~kineverse.kinematics.PlanarJoint` to a frame
-    ``<part>__plane`` (its DoFs ``x``, ``y``, ``theta``) and the same offset joint.
+    ``<part>__plane`` (its DoFs ``x``, ``y``, ``theta``) and the same offset joint; a
+    path edge a :class:`~kineverse.kinematics.PathJoint` (through a frame
+    ``<part>__path`` when the path is seen from its child).
     1-DoF joint limits are the inliers' observed range.
 
     Raises:

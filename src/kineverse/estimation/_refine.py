@@ -15,6 +15,7 @@ values eliminated the same way, scaled by the inliers' residual variance
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from ._consensus import TRUNCATION
 from ._se3 import basis, reference, rotvec_matrix
 from ._symbolic import DOFS, PARAMS, constants, observation_rows, residual_function
 
-__all__ = ["Refined", "refine"]
+__all__ = ["Refined", "covariance", "refine", "solve"]
 
 _C2 = 16.0  # Cauchy scale c² of an observation's squared normalised error (6 dof: mean 6)
 
@@ -95,18 +96,65 @@ class _Problem:
 
 def _blocks(r: np.ndarray, jac: np.ndarray, w: np.ndarray, k: int):
     """The normal equations' blocks: A = Σ w JxᵀJx, per observation B = w JxᵀJq and
-    C = w JqᵀJq, gradients gx = Σ w Jxᵀr and gq = w Jqᵀr."""
+    C = w JqᵀJq, gradients gx = Σ w Jxᵀr and gq = w Jqᵀr. (einsum, not BLAS: a
+    multi-threaded BLAS on a loaded machine spends 20× longer on these small products.)"""
     jx, jq = jac[:, :, :k], jac[:, :, k:]
-    wjx_t = (jx * w[:, None, None]).transpose(0, 2, 1)
-    wjq_t = (jq * w[:, None, None]).transpose(0, 2, 1)
-    a = wjx_t.transpose(1, 0, 2).reshape(k, -1) @ jx.reshape(-1, k)
-    gq = (wjq_t @ r[:, :, None])[:, :, 0]
-    gx = wjx_t.transpose(1, 0, 2).reshape(k, -1) @ r.reshape(-1)
-    return a, wjx_t @ jq, wjq_t @ jq, gx, gq
+    wjx = jx * w[:, None, None]
+    wjq = jq * w[:, None, None]
+    a = np.einsum("nik,nil->kl", wjx, jx)
+    return (
+        a,
+        np.einsum("nik,nil->nkl", wjx, jq),
+        np.einsum("nik,nil->nkl", wjq, jq),
+        np.einsum("nik,ni->k", wjx, r),
+        np.einsum("nik,ni->nk", wjq, r),
+    )
+
+
+def _reduce(b: np.ndarray, c_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """B C⁻¹ per observation and Σ B C⁻¹ Bᵀ."""
+    bc = np.einsum("nkd,nde->nke", b, c_inv)
+    return bc, np.einsum("nkd,nld->kl", bc, b)
 
 
 def _cauchy(s: np.ndarray) -> float:
     return float(_C2 * np.log1p(s / _C2).sum())
+
+
+def solve(prob: Any, state: Any, q: np.ndarray, iterations: int = 25) -> tuple:
+    """Levenberg–Marquardt with the joint values eliminated per observation: ``prob``
+    has ``k``, ``d``, ``n``, ``evaluate(state, q) → (r, J)`` (normalised residuals
+    (n, 6) and their Jacobian (n, 6, k + d)) and ``step(state, dx)``. Returns the final
+    state, q (n, d), r, J and the squared errors s (n,)."""
+    k, d = prob.k, prob.d
+    q = np.asarray(q, dtype=float).reshape(prob.n, d).copy()
+    r, jac = prob.evaluate(state, q)
+    s = np.einsum("ni,ni->n", r, r)
+    cost, lam = _cauchy(s), 1e-3
+    eye_k, eye_d = np.eye(k), np.eye(d)
+    for _ in range(iterations):
+        a, b, c, gx, gq = _blocks(r, jac, 1.0 / (1.0 + s / _C2), k)
+        c_inv = np.linalg.inv(c + lam * (c * eye_d) + 1e-9 * eye_d)
+        bc, reduced = _reduce(b, c_inv)
+        schur = a + lam * np.diag(np.diag(a)) + 1e-9 * eye_k - reduced
+        dx = np.linalg.solve(schur, -(gx - np.einsum("nkd,nd->k", bc, gq)))
+        dq = -np.einsum("nde,ne->nd", c_inv, gq + np.einsum("nkd,k->nd", b, dx))
+        trial = prob.step(state, dx)
+        q_trial = prob.clip(q + dq) if hasattr(prob, "clip") else q + dq
+        r_t, jac_t = prob.evaluate(trial, q_trial)
+        s_t = np.einsum("ni,ni->n", r_t, r_t)
+        cost_t = _cauchy(s_t)
+        if cost_t < cost:
+            done = cost - cost_t < 1e-2 + 1e-7 * cost  # in χ²: steps far below 1σ
+            state, q, r, jac, s, cost = trial, q_trial, r_t, jac_t, s_t, cost_t
+            lam = max(lam / 3, 1e-9)
+            if done:
+                break
+        else:
+            lam *= 5
+            if lam > 1e8:
+                break
+    return state, q, r, jac, s
 
 
 def refine(
@@ -124,41 +172,14 @@ def refine(
     pose at q = 0, joint values ``q``) of ``family`` on the (n, 4, 4) relative poses
     ``obs`` by robust Levenberg–Marquardt."""
     prob = _Problem(family, obs, noise)
-    k, d, n = prob.k, prob.d, prob.n
+    k, d = prob.k, prob.d
     ref = reference(axis)
     if family == "planar":
         origin = ref  # the plane axes' reference vector, fixed for the run
     elif origin is not None:
         origin = origin - (origin @ axis) * axis
-    state = (axis, origin, float(pitch), offset)
-    q = np.asarray(q, dtype=float).reshape(n, d).copy()
-    r, jac = prob.evaluate(state, q)
-    s = np.einsum("ni,ni->n", r, r)
-    cost, lam = _cauchy(s), 1e-3
-    eye_k, eye_d = np.eye(k), np.eye(d)
-    for _ in range(iterations):
-        a, b, c, gx, gq = _blocks(r, jac, 1.0 / (1.0 + s / _C2), k)
-        c_inv = np.linalg.inv(c + lam * (c * eye_d) + 1e-9 * eye_d)
-        bc = b @ c_inv
-        reduced = bc.transpose(1, 0, 2).reshape(k, -1) @ b.transpose(0, 2, 1).reshape(-1, k)
-        schur = a + lam * np.diag(np.diag(a)) + 1e-9 * eye_k - reduced
-        dx = np.linalg.solve(schur, -(gx - bc.transpose(1, 0, 2).reshape(k, -1) @ gq.reshape(-1)))
-        dq = -(c_inv @ (gq + dx @ b)[:, :, None])[:, :, 0]
-        trial, q_trial = prob.step(state, dx), q + dq
-        r_t, jac_t = prob.evaluate(trial, q_trial)
-        s_t = np.einsum("ni,ni->n", r_t, r_t)
-        cost_t = _cauchy(s_t)
-        if cost_t < cost:
-            done = cost - cost_t < 1e-2 + 1e-7 * cost  # in χ²: steps far below 1σ
-            state, q, r, jac, s, cost = trial, q_trial, r_t, jac_t, s_t, cost_t
-            lam = max(lam / 3, 1e-9)
-            if done:
-                break
-        else:
-            lam *= 5
-            if lam > 1e8:
-                break
-    cov, scale = _covariance(r, jac, s, k, d)
+    state, q, r, jac, s = solve(prob, (axis, origin, float(pitch), offset), q, iterations)
+    cov, scale = covariance(r, jac, s, k, d)
     axis, origin, pitch, offset = state
     if family == "planar":
         q = _planar_values(axis, ref, q)
@@ -166,7 +187,7 @@ def refine(
     return Refined(axis, origin, pitch, offset, q if d > 1 else q[:, 0], s, cov, scale)
 
 
-def _covariance(r, jac, s, k, d) -> tuple[np.ndarray, float]:
+def covariance(r, jac, s, k, d) -> tuple[np.ndarray, float]:
     """Gauss–Newton covariance of the parameters on the inliers, joint values eliminated,
     scaled by the inliers' residual variance."""
     inl = s < TRUNCATION
@@ -175,8 +196,7 @@ def _covariance(r, jac, s, k, d) -> tuple[np.ndarray, float]:
     if dof <= 0:
         return np.full((k, k), np.inf), np.inf
     a, b, c, _, _ = _blocks(r[inl], jac[inl], np.ones(n), k)
-    bc = b @ np.linalg.pinv(c)
-    schur = a - bc.transpose(1, 0, 2).reshape(k, -1) @ b.transpose(0, 2, 1).reshape(-1, k)
+    schur = a - _reduce(b, np.linalg.pinv(c))[1]
     scale = float(s[inl].sum() / dof)
     return np.linalg.pinv(schur) * scale, scale
 

@@ -31,6 +31,7 @@ from ._joints import ScrewJoint as ScrewJoint
 from ._mesh_files import MeshData as MeshData
 from ._mesh_files import load_mesh as load_mesh
 from ._packages import PackageResolver as PackageResolver
+from ._path_joint import PathJoint as PathJoint
 from ._types import ArticulatedObject as ArticulatedObject
 from ._types import Box as Box
 from ._types import Capsule as Capsule
