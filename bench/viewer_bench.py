@@ -1,25 +1,36 @@
-"""Viewer benchmark in headless Chromium: the PR2 standing in the IAI kitchen.
+"""Viewer benchmark in headless Chromium: the PR2 standing in the IAI kitchen (142 frames,
+119 visual meshes, 43 DoFs).
 
-``open_to_first_frame_s``: from opening the page until a screenshot shows the scene (90 %
-of the pixels the settled scene draws); ``update_hz.pr2_kitchen``: pose updates of every
-moving frame per second as the browser applies them (new values of the status line seen
-by a MutationObserver while all DoFs change continuously); ``model_change_to_view_ms``: a
-live world, from submitting a new body to the model server until the browser shows the
-new model version (the bodies come in the same atomic message window), median of 5.
+``open_to_first_frame_s``: from opening the page of a running viewer until a screenshot
+shows 90 % of the pixels the settled scene draws. ``start``: the same scene with
+``kineverse view model.json`` in a new process, seconds from the process start until it
+prints the URL, and until the browser (opening the URL as soon as it is printed) shows
+the scene; once with an empty mesh cache (``cold``) and once with it filled (``warm``).
+``server_phases_s``: where the server's time goes (since its process started).
 
-The peer (stderr, same run): raw viser moving 100 boxes as fast as it can, measured the
-same way (the library's own floor on this machine).
+``update_hz.pr2_kitchen``: frames per second the browser drew with new poses while every
+DoF changes continuously. Beside it, from the same window (``rates``): ``server_hz``,
+updates the viewer pushed to viser (one atomic message window each); ``wire_hz``,
+windows moving one node that reached the browser's websocket; ``browser_fps``, frames
+WebGL drew. ``model_change_to_view_ms``: a live world, from submitting a new body to the
+model server until the browser shows the new model version, median of 5.
 
-Run: ``python bench/viewer_bench.py [--json]`` (needs Debian's chromium).
+The peer (same run, same measures): raw viser moving 100 boxes as fast as the browser
+takes them, the library's own floor on this machine.
+
+Run: ``python bench/viewer_bench.py [--json] [--seconds 5]`` (needs Debian's chromium).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import statistics
+import subprocess
 import sys
+import tempfile
 import threading
 import time
 import warnings
@@ -28,6 +39,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tests"))
 import kineverse.math as km
+from _viewer_probe import PROBE, WireCounter, rates
 from browser import Page, chromium, drawn, scene_region
 from kineverse.kinematics import Box, RigidBody, Shape, load_urdf
 from kineverse.model import Append, Create, Delete, Model, Set
@@ -56,6 +68,22 @@ WATCH = """() => {
 }"""
 
 
+PHASES = """
+import time; t0 = time.monotonic(); out = {}
+def mark(name): out[name] = round(time.monotonic() - t0, 3)
+import kineverse.cli, viser; mark("imports")
+from kineverse.cli._view import load_model_file
+from kineverse.model import Model
+from kineverse.viewer import Viewer
+viewer = Viewer(Model(), port=0); mark("serving")
+viewer.set_model(load_model_file(%(file)r)); mark("model_read")
+while viewer.nodes.bounds() is None: time.sleep(0.002)  # frames placed
+mark("frames_sent")
+while viewer.nodes.pending: time.sleep(0.002)
+mark("meshes_sent"); viewer.close(); print(out)
+"""
+
+
 def pr2_kitchen() -> Model:
     model = Model()
     with warnings.catch_warnings():
@@ -70,56 +98,134 @@ def pr2_kitchen() -> Model:
     return model
 
 
-def first_frame(context, url: str, timeout: float = 60.0) -> float:
-    """Seconds from opening the page until 90 % of the settled scene's pixels show."""
-    start = time.monotonic()
-    page = Page(context, url)
+def first_frame(page: Page, timeout: float = 60.0) -> float:
+    """Seconds from opening ``page`` until 90 % of the settled scene's pixels show."""
     series = []
-    try:
-        while time.monotonic() - start < timeout:
-            count = int(drawn(scene_region(page.pixels())).sum())
-            series.append((time.monotonic() - start, count))
-            recent = [c for _, c in series[-6:]]
-            if len(series) > 6 and count > 1000 and max(recent) - min(recent) < 0.01 * count:
-                break
-    finally:
-        page.close()
+    while time.monotonic() - page.opened < timeout:
+        count = int(drawn(scene_region(page.pixels())).sum())
+        series.append((time.monotonic() - page.opened, count))
+        recent = [c for _, c in series[-6:]]
+        if len(series) > 6 and count > 1000 and max(recent) - min(recent) < 0.01 * count:
+            break
     final = series[-1][1]
     return next(t for t, c in series if c >= 0.9 * final)
 
 
-def applied_hz(page: Page, seconds: float = 5.0) -> float:
-    """Distinct status values the browser rendered per second."""
-    page.page.evaluate(WATCH)
-    time.sleep(seconds)
-    seen = page.page.evaluate("window.__kv")
-    seen = [s for s in seen if "update" in s[1]]
-    if len(seen) < 2:
-        return 0.0
-    return (len(seen) - 1) / ((seen[-1][0] - seen[0][0]) / 1000)
+def start(context, file: pathlib.Path, cache: str) -> dict[str, float]:
+    """``kineverse view FILE`` from process start: URL printed, scene in the browser."""
+    env = {**os.environ, "KINEVERSE_CACHE_DIR": cache}
+    cmd = [sys.executable, "-m", "kineverse", "view", str(file), "--port", "0"]
+    began = time.monotonic()
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
+    )
+    try:
+        line = ""
+        while "viewer on http" not in line:
+            line = proc.stdout.readline() if proc.stdout else ""
+            if not line:
+                raise RuntimeError("kineverse view ended without printing its URL")
+        url_s = time.monotonic() - began
+        page = Page(context, line.split("viewer on ")[1].split()[0])
+        try:
+            shown = first_frame(page) + (page.opened - began)
+        finally:
+            page.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+    return {"url_s": round(url_s, 2), "first_frame_s": round(shown, 2)}
 
 
-def update_rate(context, viewer, seconds: float) -> float:
-    page = Page(context, viewer.url)
+def server_phases(file: pathlib.Path, cache: str) -> dict[str, float]:
+    env = {**os.environ, "KINEVERSE_CACHE_DIR": cache}
+    done = subprocess.run(
+        [sys.executable, "-c", PHASES % {"file": str(file)}],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+        check=True,
+    )
+    return eval(done.stdout.strip().splitlines()[-1], {})  # our own dict literal
+
+
+def driven(context, url: str, node: str, step, count, seconds: float) -> dict:
+    """``rates`` while ``step(k)`` runs as fast as it can in a thread."""
+    holder = {}
+
+    def setup(page):
+        holder["wire"] = WireCounter(page)
+
+    page = Page(context, url, init_script=PROBE, setup=setup)
+    wire = holder["wire"]
     stop = threading.Event()
-    symbols = list(viewer.poses.symbols) if viewer.poses else []
 
     def drive() -> None:
         k = 0
         while not stop.is_set():
             k += 1
-            viewer.set_values({s: 0.2 * np.sin(0.05 * k + i) for i, s in enumerate(symbols)})
-            time.sleep(0.002)
+            step(k)
 
     try:
         page.wait_for_status("update", timeout=60)
-        time.sleep(2.0)
+        page.page.wait_for_timeout(3000)  # meshes in
+        wire.node = node
         thread = threading.Thread(target=drive, daemon=True)
         thread.start()
-        return applied_hz(page, seconds)
+        page.page.wait_for_timeout(500)
+        return rates(page.page, wire, seconds, count)
     finally:
         stop.set()
         page.close()
+
+
+def ours(context, viewer, seconds: float) -> dict:
+    symbols = list(viewer.poses.symbols)
+    moving = next(
+        n
+        for n in viewer.nodes.nodes.values()
+        if n.parent is not None
+        and km.is_symbolic(n.frame.T_parent_frame)
+        and km.free_symbols(n.frame.T_parent_frame)
+    )
+
+    def step(k: int) -> None:
+        viewer.set_values({s: 0.2 * np.sin(0.05 * k + i) for i, s in enumerate(symbols)})
+        time.sleep(0.002)
+
+    return driven(context, viewer.url, moving.name, step, lambda: viewer.updates, seconds)
+
+
+def raw_viser(context, seconds: float) -> dict:
+    """The peer: plain viser, 100 boxes moved per update (one atomic window each)."""
+    import viser
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server.scene.configure_environment_map(None)
+    boxes = [
+        server.scene.add_box(
+            f"/b{i}", dimensions=(0.1, 0.1, 0.1), position=(i % 10 * 0.2, i // 10 * 0.2, 0)
+        )
+        for i in range(100)
+    ]
+    server.gui.add_markdown("· update")
+    sent = [0]
+
+    def step(k: int) -> None:
+        with server.atomic():
+            for i, b in enumerate(boxes):
+                b.position = (i % 10 * 0.2, i // 10 * 0.2, 0.1 * np.sin(0.05 * k + i))
+                b.wxyz = (np.cos(0.01 * k), 0.0, 0.0, np.sin(0.01 * k))
+        sent[0] += 1
+        time.sleep(0.002)
+
+    try:
+        return driven(
+            context, f"http://127.0.0.1:{server.get_port()}", "/b0", step, lambda: sent[0], seconds
+        )
+    finally:
+        server.stop()
 
 
 def model_change(context, repeats: int = 5) -> float:
@@ -145,15 +251,13 @@ def model_change(context, repeats: int = 5) -> float:
     times = []
     try:
         page.wait_for_status(f"version {server.model.version}", timeout=60)
-        time.sleep(2.0)
-        page.page.evaluate(WATCH)
         box = RigidBody(pose=km.translation(0.5, -0.5, 1.0), visuals=(Shape(Box((0.4, 0.4, 0.4))),))
+        page.page.evaluate(WATCH)
         for k in range(repeats):
             change = Append("marker", Create("marker", box)) if k % 2 == 0 else Delete("marker")
             sent = time.time()
             version = client.submit([change], wait=False)
-            deadline = time.monotonic() + 10
-            found = None
+            deadline, found = time.monotonic() + 10, None
             while found is None and time.monotonic() < deadline:
                 seen = page.page.evaluate("window.__kv")
                 found = next((t for t, x in seen if f"version {version} " in x), None)
@@ -170,43 +274,6 @@ def model_change(context, repeats: int = 5) -> float:
     return statistics.median(times)
 
 
-def raw_viser_hz(context, seconds: float) -> float:
-    """The peer: plain viser, 100 boxes moved per update plus a status line."""
-    import viser
-
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    boxes = [
-        server.scene.add_box(
-            f"/b{i}", dimensions=(0.1, 0.1, 0.1), position=(i % 10 * 0.2, i // 10 * 0.2, 0)
-        )
-        for i in range(100)
-    ]
-    status = server.gui.add_markdown("· update 0")
-    stop = threading.Event()
-
-    def drive() -> None:
-        k = 0
-        while not stop.is_set():
-            k += 1
-            with server.atomic():
-                for i, b in enumerate(boxes):
-                    b.position = (i % 10 * 0.2, i // 10 * 0.2, 0.1 * np.sin(0.05 * k + i))
-                    b.wxyz = (np.cos(0.01 * k), 0.0, 0.0, np.sin(0.01 * k))
-                status.content = f"· update {k}"
-            time.sleep(1 / 60)
-
-    page = Page(context, f"http://127.0.0.1:{server.get_port()}")
-    try:
-        page.wait_for_status("update", timeout=60)
-        thread = threading.Thread(target=drive, daemon=True)
-        thread.start()
-        return applied_hz(page, seconds)
-    finally:
-        stop.set()
-        page.close()
-        server.stop()
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print only the JSON object")
@@ -216,26 +283,35 @@ def main() -> None:
     from kineverse.viewer import Viewer
 
     model = pr2_kitchen()
-    with chromium() as context:
+    scratch = tempfile.mkdtemp(prefix="kineverse-viewer-bench-")
+    file = pathlib.Path(scratch) / "pr2_kitchen.json"
+    file.write_text(json.dumps(model.save()))
+    caches = [str(pathlib.Path(scratch) / name) for name in ("start", "phases")]
+    with chromium() as context:  # each pair: an empty mesh cache, then the filled one
+        starts = {"cold": start(context, file, caches[0]), "warm": start(context, file, caches[0])}
+        phases = server_phases(file, caches[1]), server_phases(file, caches[1])
         viewer = Viewer(model, port=0)
         try:
-            while viewer.updates == 0:
+            while viewer.updates == 0 or viewer.nodes.pending:
                 time.sleep(0.05)
-            bodies = len(viewer.nodes.nodes)
-            opened = first_frame(context, viewer.url)
-            hz = update_rate(context, viewer, args.seconds)
+            page = Page(context, viewer.url)
+            opened = first_frame(page)
+            page.close()
+            our_rates = ours(context, viewer, args.seconds)
         finally:
             viewer.close()
+        peer_rates = raw_viser(context, args.seconds)
         change_ms = model_change(context)
-        peer = raw_viser_hz(context, args.seconds)
     result = {
         "open_to_first_frame_s": round(opened, 2),
-        "update_hz": {"pr2_kitchen": round(hz, 1)},
+        "update_hz": {"pr2_kitchen": our_rates["browser_fresh_fps"]},
         "model_change_to_view_ms": round(change_ms, 1),
+        "start": starts,
+        "server_phases_s": {"cold": phases[0], "warm": phases[1]},
+        "rates": {"pr2_kitchen": our_rates, "peer_raw_viser_100_boxes": peer_rates},
+        "load_average": [round(x, 2) for x in os.getloadavg()],
     }
-    peers = {"frames": bodies, "peer_raw_viser_100_boxes_hz": round(peer, 1)}
     print(json.dumps(result))
-    print(json.dumps(peers), file=sys.stderr)
     if not args.json:
         print("targets: first frame ≤ 3 s, ≥ 30 Hz, model change ≤ 1000 ms", file=sys.stderr)
 

@@ -9,7 +9,7 @@ import pathlib
 import shutil
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -56,11 +56,23 @@ class Page:
     """A page of the viewer: every request it makes is recorded (to check that nothing
     leaves 127.0.0.1)."""
 
-    def __init__(self, context: Any, url: str) -> None:
+    def __init__(
+        self,
+        context: Any,
+        url: str,
+        *,
+        init_script: str | None = None,
+        setup: Callable[[Any], Any] | None = None,
+    ) -> None:
         self.page = context.new_page()
         self.requests: list[str] = []
         self.page.on("request", lambda r: self.requests.append(r.url))
         self.page.set_default_timeout(30_000)
+        if init_script is not None:  # runs before the page's own scripts
+            self.page.add_init_script(init_script)
+        if setup is not None:  # e.g. listeners that must see the first websocket
+            setup(self.page)
+        self.opened = time.monotonic()
         self.page.goto(url)
 
     def status(self) -> str:

@@ -3,9 +3,11 @@ file once, limits its sliders, and fails with typed errors."""
 
 from __future__ import annotations
 
+import pathlib
 import socket
 import time
 
+import numpy as np
 import pytest
 
 pytest.importorskip("viser")
@@ -32,12 +34,15 @@ def test_a_model_change_adds_and_removes_frames_and_reuses_the_meshes():
     load_urdf(model, URDFS["pr2"])
     with Viewer(model, port=0) as viewer:
         assert wait_for(lambda: viewer.rebuilds == 1 and viewer.updates >= 1)
+        assert wait_for(lambda: viewer.nodes.pending == 0)  # meshes come after the frames
         frames, files = len(viewer.nodes.nodes), viewer.assets.files_read
-        assert files > 10 and len(viewer.panel.sliders) == len(viewer.poses.symbols)
+        assert files + viewer.assets.disk_hits > 10
+        assert len(viewer.panel.sliders) == len(viewer.poses.symbols)
         box = RigidBody(visuals=(Shape(Box((0.2, 0.2, 0.2))),))
         model.append("marker", Create("marker", box))
         model.dispatch_events()
         assert wait_for(lambda: viewer.rebuilds == 2 and len(viewer.nodes.nodes) == frames + 1)
+        assert wait_for(lambda: viewer.nodes.pending == 0)
         assert viewer.assets.files_read == files  # the PR2's meshes were not read again
         model.remove("marker")
         model.dispatch_events()
@@ -81,3 +86,88 @@ def test_view_needs_exactly_one_source(capsys):
     assert "no such file" in capsys.readouterr().err
     assert main(["view", "--replay", "missing.mcap"]) == 1
     assert "missing.mcap" in capsys.readouterr().err
+
+
+def shown_world_poses(nodes):
+    """T_root_frame of every node as the browser composes it: the node's pose relative
+    to its parent node, times the parent's."""
+    import viser.transforms as vtf
+
+    out = {}
+    for path, node in nodes.nodes.items():  # parents first
+        T = np.eye(4)
+        T[:3, :3] = vtf.SO3(np.asarray(node.root.wxyz)).as_matrix()
+        T[:3, 3] = node.root.position
+        out[path] = out[node.parent] @ T if node.parent is not None else T
+    return out
+
+
+def test_nodes_hang_from_their_parent_frames_and_a_base_joint_inserted_later_reparents():
+    from kineverse.kinematics import Frame, FramePoses, OmniBaseJoint, insert_joint
+    from kineverse.model import Path
+
+    model = Model()
+    model.append("create world", Create("world", Frame()))
+    load_urdf(model, URDFS["testbot"], prefix="bot")
+    with Viewer(model, port=0) as viewer:
+        assert wait_for(lambda: viewer.updates >= 1 and viewer.nodes.pending == 0)
+        root = Path("bot/links") / model.get("bot").root
+        assert viewer.nodes.nodes[root].parent is None
+        elbow = km.Position("bot/joints/elbow_joint")
+        viewer.set_values({elbow: 0.7})
+        assert wait_for(lambda: viewer.values.get(elbow) == 0.7 and not viewer._values_dirty)
+        time.sleep(0.1)
+        expected = FramePoses(model)({elbow: 0.7})
+        shown = shown_world_poses(viewer.nodes)
+        assert max(np.abs(shown[p] - expected[p]).max() for p in expected) < 1e-9
+        # only the frames right below the elbow get new poses when it moves
+        viewer._stop.set()  # the test drives the scene from here on
+        viewer._thread.join()
+        with viewer.server.atomic():
+            moved = viewer.nodes.set_poses(FramePoses(model)({elbow: 0.2}))
+        below = [p for p, f in viewer.nodes.nodes.items() if f.frame.parent is not None]
+        assert 1 <= moved < len(below)
+
+        base = OmniBaseJoint("bot/joints/base", Path("world"), root)
+        insert_joint(model, base.name, base, after=f"create {root}")
+        model.dispatch_events()
+        viewer._model_dirty = True
+        viewer.refresh()
+        viewer.nodes.add_pending()
+        x, theta = km.Position("bot/joints/base/x"), km.Position("bot/joints/base/theta")
+        assert x in viewer.panel.sliders and theta in viewer.panel.sliders
+        assert viewer.nodes.nodes[root].parent == Path("world")
+        values = {x: 0.5, theta: 1.0, elbow: 0.3}
+        viewer.set_values(values)
+        viewer.refresh()
+        expected = FramePoses(model)(values)
+        shown = shown_world_poses(viewer.nodes)
+        assert set(shown) == set(expected)
+        assert max(np.abs(shown[p] - expected[p]).max() for p in expected) < 1e-9
+        visuals = [n for n in viewer.nodes.nodes.values() if n.visuals]
+        assert visuals and all(h.name.startswith(n.name + "/") for n in visuals for h in n.visuals)
+        assert viewer.nodes.nodes[root].name.startswith(viewer.nodes.nodes[Path("world")].name)
+
+
+def test_converted_meshes_are_kept_on_disk_by_content_and_read_back(tmp_path):
+    from kineverse.kinematics import FramePoses, Mesh
+    from kineverse.viewer import AssetCache
+
+    model = Model()
+    load_urdf(model, URDFS["panda"])  # Collada meshes: the slow ones to convert
+    shapes = [s for f in FramePoses(model).frames.values() for s in getattr(f, "visuals", ())]
+    meshes = [s.geometry for s in shapes if isinstance(s.geometry, Mesh)]
+    first = AssetCache(tmp_path)
+    documents = [first.glb(g) for g in meshes]
+    assert first.files_read == len({g.filename for g in meshes}) and first.disk_hits == 0
+    assert all(d[:4] == b"glTF" for d in documents)
+    again = AssetCache(tmp_path)
+    assert [again.glb(g) for g in meshes] == documents
+    assert again.files_read == 0 and again.disk_hits == len(set(documents))
+    scaled = Mesh(meshes[0].filename, scale=(2.0, 2.0, 2.0))
+    assert again.glb(scaled) != documents[0] and again.files_read == 1  # another entry
+    copy = tmp_path / "copy" / "link0.dae"
+    copy.parent.mkdir()
+    copy.write_bytes(pathlib.Path(meshes[0].filename).read_bytes() + b"\n")
+    assert AssetCache(tmp_path).glb(Mesh(str(copy))) is not None  # changed bytes: converted
+    assert not AssetCache(disk=False).directory

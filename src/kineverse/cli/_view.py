@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 import warnings
 from pathlib import Path as FilePath
 from typing import Any
@@ -49,6 +51,10 @@ def load_model_file(
     return model
 
 
+def _looks(args: argparse.Namespace) -> dict[str, Any]:
+    return {"shadows": args.shadows, "environment": args.environment}
+
+
 def run_view(args: argparse.Namespace) -> int:
     given = [x for x in (args.file, args.world, args.replay) if x is not None]
     if len(given) != 1:
@@ -60,7 +66,7 @@ def run_view(args: argparse.Namespace) -> int:
         _needs("mcap", "rosbags", extra="viewer,record")
         from ..viewer import ReplayViewer
 
-        viewer = ReplayViewer(args.replay, host=args.host, port=args.port, shadows=args.shadows)
+        viewer = ReplayViewer(args.replay, host=args.host, port=args.port, **_looks(args))
     elif args.world is not None:
         from ..viewer import LiveViewer
 
@@ -73,19 +79,31 @@ def run_view(args: argparse.Namespace) -> int:
                 host=args.host,
                 port=args.port,
                 timeout=args.timeout,
-                shadows=args.shadows,
+                **_looks(args),
             )
         except BaseException:
             session.close()
             raise
     else:
+        from ..model import Model
         from ..viewer import Viewer
 
-        model = load_model_file(args.file, prefix=args.prefix, packages=args.package)
-        viewer = Viewer(model, root=args.root, host=args.host, port=args.port, shadows=args.shadows)
+        if not FilePath(args.file).is_file():
+            raise KineverseError(f"no such file: {args.file}")
+        title = FilePath(args.file).name
+        viewer = Viewer(
+            Model(), root=args.root, host=args.host, port=args.port, title=title, **_looks(args)
+        )
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())  # also while the file is read
     print(f"kineverse: viewer on {viewer.url} (Ctrl-C stops)", flush=True)
     try:
-        _wait_for_stop()
+        if args.file is not None:  # served already: the browser loads its page meanwhile
+            viewer.set_model(load_model_file(args.file, prefix=args.prefix, packages=args.package))
+        while not stop.wait(0.2):
+            pass
+    except KeyboardInterrupt:
+        pass
     finally:
         viewer.close()
         if session is not None:
@@ -95,7 +113,6 @@ def run_view(args: argparse.Namespace) -> int:
 
 def run_record(args: argparse.Namespace) -> int:
     _needs("mcap", "rosbags", "zenoh", extra="record,network")
-    import threading
 
     from ..interop.mcap import WorldRecorder
 
@@ -128,6 +145,12 @@ def _viewer_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default: %(default)s)")
     p.add_argument("--port", type=int, default=8080, help="port (default: %(default)s; 0: any)")
     p.add_argument("--shadows", action="store_true", help="cast shadows (slow without a GPU)")
+    p.add_argument(
+        "--environment",
+        action="store_true",
+        help="image-based lighting from an environment map (the browser needs 8-20 s to "
+        "prepare it without a GPU before it shows the scene)",
+    )
 
 
 def _world_arguments(p: argparse.ArgumentParser, *, required: bool) -> None:

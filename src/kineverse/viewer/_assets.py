@@ -1,69 +1,69 @@
-"""Visual and collision geometry for the browser: every mesh file is read once and kept,
-as GLB bytes (visuals, with the file's own materials) and as plain triangles (collision
-overlays), keyed by file, scale and colour."""
+"""The viewer's geometry for the browser, made once: GLB documents of the visual shapes,
+kept in memory and on disk by the content of their mesh files (a second start, or
+another viewer of the same meshes, reads them back instead of converting again), and
+triangle arrays of the collision shapes."""
 
 from __future__ import annotations
 
-import io
+import hashlib
+import os
+import tempfile
 import threading
 import warnings
+from importlib import metadata
+from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
 
+from .. import math as km
 from ..errors import GeometryError
-from ..kinematics import Box, Capsule, Cylinder, Geometry, Mesh, Sphere
+from ..kinematics import Geometry, Mesh
+from ._glb import glb_of, load_file, triangles_of
 
-__all__ = ["AssetCache"]
+__all__ = ["AssetCache", "default_cache_dir"]
 
-#: RGB of primitives without a material of their own (URDF colours are not in the model).
-PRIMITIVE_RGB = (176, 184, 196)
-
-
-def _primitive(geometry: Geometry) -> Any:
-    import trimesh
-
-    if isinstance(geometry, Box):
-        return trimesh.creation.box(extents=geometry.size)
-    if isinstance(geometry, Cylinder):
-        return trimesh.creation.cylinder(geometry.radius, geometry.length, sections=32)
-    if isinstance(geometry, Sphere):
-        return trimesh.creation.icosphere(subdivisions=3, radius=geometry.radius)
-    if isinstance(geometry, Capsule):
-        return trimesh.creation.capsule(height=geometry.length, radius=geometry.radius)
-    raise GeometryError(f"the viewer cannot draw a {type(geometry).__name__}")
+#: Changes whenever the conversion does, so old cache entries are not used.
+FORMAT = b"kineverse-glb-3"
+SELF_CONTAINED = (".stl", ".ply", ".glb")
 
 
-def _load(filename: str) -> Any:
-    import trimesh
-
-    try:
-        return trimesh.load(filename, process=False)
-    except Exception as exc:  # trimesh raises many kinds for unreadable files
-        raise GeometryError(f"cannot read mesh {filename}: {exc}") from exc
+def default_cache_dir() -> FilePath:
+    """``$KINEVERSE_CACHE_DIR/glb`` or ``~/.cache/kineverse/glb`` (beside the C code cache)."""
+    return km.cache_dir().parent / "glb"
 
 
 class AssetCache:
-    """GLB bytes and triangle arrays of the shapes' geometry; each file is read once.
+    """GLB bytes and triangle arrays of the shapes' geometry.
 
-    A missing or unreadable mesh file warns once and draws nothing (a viewer should show
-    the rest of the scene)."""
+    Each mesh file is read and converted once: the GLB goes to ``directory`` (default:
+    :func:`default_cache_dir`; ``disk=False``: memory only) under the SHA-256 of the
+    file's bytes, its scale and the converter's version; for formats that refer to other
+    files (OBJ's materials, Collada's textures) the names, sizes and times of the files
+    beside it count too. A missing or unreadable mesh file warns once and draws nothing
+    (a viewer should show the rest of the scene).
+    """
 
-    def __init__(self) -> None:
+    def __init__(self, directory: str | os.PathLike | None = None, *, disk: bool = True) -> None:
+        #: Where GLB documents are kept (None: in memory only).
+        self.directory: FilePath | None = (
+            None if not disk else FilePath(directory) if directory else default_cache_dir()
+        )
         self._files: dict[str, Any] = {}
         self._glb: dict[tuple, bytes | None] = {}
         self._triangles: dict[tuple, tuple[np.ndarray, np.ndarray] | None] = {}
         self._lock = threading.Lock()
-        #: Number of mesh files read from disk.
+        #: Mesh files parsed, and GLB documents read back from the disk cache.
         self.files_read = 0
+        self.disk_hits = 0
 
     def _file(self, filename: str) -> Any:
         found = self._files.get(filename)
         if found is None:
             try:
-                found = _load(filename)
+                found = load_file(filename)
             except GeometryError as exc:
-                warnings.warn(f"viewer: {exc}; drawing nothing for it", RuntimeWarning, 2)
+                warnings.warn(f"viewer: {exc}; drawing nothing for it", RuntimeWarning, 3)
                 found = False
             self._files[filename] = found
             self.files_read += 1
@@ -79,48 +79,76 @@ class AssetCache:
         key = self._key(geometry)
         with self._lock:
             if key not in self._glb:
-                self._glb[key] = self._make_glb(geometry)
+                self._glb[key] = self._cached_glb(geometry, key)
             return self._glb[key]
 
-    def _make_glb(self, geometry: Geometry) -> bytes | None:
-        import trimesh
-
+    def _cached_glb(self, geometry: Geometry, key: tuple) -> bytes | None:
+        stored = self._disk_file(geometry, key)
+        if stored is not None:
+            try:
+                data = stored.read_bytes()
+                self.disk_hits += 1
+                return data
+            except OSError:
+                pass
         if isinstance(geometry, Mesh):
             loaded = self._file(geometry.filename)
             if loaded is None:
                 return None
-            scene = trimesh.Scene(loaded) if isinstance(loaded, trimesh.Trimesh) else loaded
-            scene = scene.copy()
-            if geometry.scale != (1.0, 1.0, 1.0):
-                scene.apply_transform(np.diag([*geometry.scale, 1.0]))
+            data = glb_of(geometry, loaded)
         else:
-            mesh = _primitive(geometry)
-            mesh.visual.face_colors = (*PRIMITIVE_RGB, 255)
-            scene = trimesh.Scene(mesh)
-        out = io.BytesIO()
-        scene.export(out, file_type="glb")
-        return out.getvalue()
+            data = glb_of(geometry)
+        if stored is not None:
+            _write(stored, data)
+        return data
+
+    def _disk_file(self, geometry: Geometry, key: tuple) -> FilePath | None:
+        if self.directory is None:
+            return None
+        what = repr(geometry.scale) if isinstance(geometry, Mesh) else repr(key)
+        digest = hashlib.sha256(FORMAT + _trimesh_version() + what.encode())
+        if isinstance(geometry, Mesh):
+            try:
+                digest.update(FilePath(geometry.filename).read_bytes())
+            except OSError:
+                return None  # unreadable: reported by the conversion
+            if not geometry.filename.lower().endswith(SELF_CONTAINED):
+                folder = os.path.dirname(geometry.filename) or "."
+                for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+                    if entry.is_file():
+                        stat = entry.stat()
+                        digest.update(f"{entry.name}:{stat.st_size}:{stat.st_mtime_ns}".encode())
+        return self.directory / f"{digest.hexdigest()[:40]}.glb"
 
     def triangles(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray] | None:
         """(vertices (n, 3) float32, faces (m, 3) uint32) of the scaled geometry."""
         key = self._key(geometry)
         with self._lock:
             if key not in self._triangles:
-                self._triangles[key] = self._make_triangles(geometry)
+                if isinstance(geometry, Mesh):
+                    loaded = self._file(geometry.filename)
+                    found = None if loaded is None else triangles_of(geometry, loaded)
+                else:
+                    found = triangles_of(geometry)
+                self._triangles[key] = found
             return self._triangles[key]
 
-    def _make_triangles(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray] | None:
-        import trimesh
 
-        if isinstance(geometry, Mesh):
-            loaded = self._file(geometry.filename)
-            if loaded is None:
-                return None
-            mesh: Any = loaded.to_geometry() if isinstance(loaded, trimesh.Scene) else loaded
-            if isinstance(mesh, trimesh.Scene):  # older trimesh
-                mesh = mesh.dump(concatenate=True)
-            vertices = np.asarray(mesh.vertices) * np.asarray(geometry.scale)
-        else:
-            mesh = _primitive(geometry)
-            vertices = np.asarray(mesh.vertices)
-        return vertices.astype(np.float32), np.asarray(mesh.faces, dtype=np.uint32)
+def _trimesh_version() -> bytes:
+    try:
+        return metadata.version("trimesh").encode()
+    except metadata.PackageNotFoundError:
+        return b"?"
+
+
+def _write(path: FilePath, data: bytes) -> None:
+    """Write atomically (parallel viewers may write the same entry); a cache that cannot
+    be written is only slower."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except OSError:
+        pass

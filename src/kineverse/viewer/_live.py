@@ -34,6 +34,7 @@ class LiveViewer(Viewer):
         rate: float = 60.0,
         timeout: float = 5.0,
         shadows: bool = False,
+        environment: bool = False,
     ) -> None:
         from ..network import OperationsClient
 
@@ -50,6 +51,7 @@ class LiveViewer(Viewer):
                 rate=rate,
                 title=world,
                 shadows=shadows,
+                environment=environment,
             )
         except BaseException:
             self.mirror.close()

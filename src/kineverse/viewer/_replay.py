@@ -49,6 +49,7 @@ class ReplayViewer:
         port: int = 8080,
         speed: float = 1.0,
         shadows: bool = False,
+        environment: bool = False,
     ) -> None:
         from ..interop.mcap import Recording, read_recording
 
@@ -61,7 +62,7 @@ class ReplayViewer:
                 "/joint_states) to replay"
             )
         self.speed = float(speed)
-        self.server = start_server(host, port, shadows=shadows)
+        self.server = start_server(host, port, shadows=shadows, environment=environment)
         self.nodes = BodyNodes(self.server, AssetCache(), shadows=shadows)
         self.panel = Panel(self.server, self.nodes, lambda *_: None, joints=False)
         self._models: dict[int, tuple[Model, dict[str, Path]]] = {}
@@ -101,6 +102,7 @@ class ReplayViewer:
             with self.server.atomic():
                 if k != self._shown:
                     self.nodes.sync({p: model.get(p) for p in bodies.values()})
+                    self.nodes.add_pending()
                     self.panel.set_paths(model)
                     self._shown = k
                 self.nodes.set_poses({bodies[n]: T for n, T in poses.items() if n in bodies})

@@ -1,47 +1,35 @@
-"""The viser scene of a model's bodies: one node per frame carrying its visuals, its
-collision shapes (drawn only when asked) and its axes; poses are set per frame."""
+"""The viser scene of a model's bodies: a tree of nodes like the model's frame tree, each
+node placed relative to its parent frame (T_parent_frame, as a TF tree does), so moving a
+joint sends the poses of the frames right below it, not of every body it carries.
+Each node carries its visual meshes (added after the frames, so the tree and the panel
+show at once), its collision shapes and its axes (both made when first shown)."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..kinematics import Frame, RigidBody, Shape
+from ..kinematics import Frame
 from ..model import Path
 from ._assets import AssetCache
+from ._shapes import Node, add_axes, add_collisions, add_visuals, same_geometry, wxyz_position
 
-__all__ = ["BodyNodes", "node_name"]
+__all__ = ["BodyNodes"]
 
-COLLISION_RGB = (255, 120, 20)
-
-
-def node_name(path: Path) -> str:
-    """The viser node of a frame: a flat name, so frames nested in paths stay independent."""
-    return "/kv/" + str(path).replace("/", "|")
+ROOT = "/kv"
 
 
-def _wxyz_position(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    import viser.transforms as vtf
-
-    T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
-    return vtf.SO3.from_matrix(T[:, :3, :3]).wxyz, T[:, :3, 3]
-
-
-@dataclass
-class _Node:
-    frame: Frame
-    root: Any
-    axes: Any
-    visuals: list[Any]
-    collisions: list[Any] | None = None  # made on first use
-    pose: np.ndarray = field(default_factory=lambda: np.full((4, 4), np.nan))
+def _label(path: Path) -> str:
+    label = str(path.name or "root").replace("/", "|")
+    return "_" + label if label.startswith("~") else label  # "~" marks a node's shapes
 
 
 class BodyNodes:
-    """Nodes of the frames in a viser scene, kept in step with a model by :meth:`sync`."""
+    """Nodes of the frames in a viser scene, kept in step with a model by :meth:`sync`;
+    :meth:`set_poses` takes poses in the model's root frame (T_root_frame)."""
 
     def __init__(
         self, server: Any, assets: AssetCache | None = None, *, shadows: bool = False
@@ -49,111 +37,138 @@ class BodyNodes:
         self.server = server
         self.shadows = shadows
         self.assets = assets if assets is not None else AssetCache()
-        self.nodes: dict[Path, _Node] = {}
+        self.nodes: dict[Path, Node] = {}  # parents before their children
         self.show_visuals = True
         self.show_collisions = False
         self.show_frames = False
         self.axes_length = 0.1
+        self._labels: dict[str, set[str]] = {}  # viser parent name: labels in use
+        self._pending: list[Path] = []  # frames whose visual meshes are still to add
+        self._index: dict[Path, int] = {}
+        self._parents = np.zeros(0, dtype=int)
+        self._world = np.zeros((0, 4, 4))
+        self._sent = np.zeros((0, 4, 4))
 
+    # -- structure -------------------------------------------------------------------------
     def sync(self, frames: Mapping[Path, Frame]) -> tuple[list[Path], list[Path]]:
-        """Add the frames that are new or whose geometry changed, remove the ones gone.
-        Returns (added, removed) paths."""
-        removed = [
-            p for p, n in self.nodes.items() if p not in frames or not _same(n.frame, frames[p])
-        ]
-        for path in removed:
-            self._remove(path)
-        added = [p for p in frames if p not in self.nodes]
-        for path in added:
-            self._add(path, frames[path])
+        """Add the frames that are new, whose geometry changed or that hang from another
+        parent now (with the frames below them); remove the ones gone. Visual meshes come
+        with :meth:`add_pending` (the viewer adds them right after). Returns (added,
+        removed) paths."""
+        parent_of = {p: _parent(p, frames) for p in frames}
+        stale: set[Path] = set()
+        for path, node in self.nodes.items():  # parents first: a stale parent is seen first
+            if (
+                path not in frames
+                or node.parent != parent_of[path]
+                or node.parent in stale
+                or not same_geometry(node.frame, frames[path])
+            ):
+                stale.add(path)
+        for path in [p for p in self.nodes if p in stale]:
+            node = self.nodes.pop(path)
+            self._labels[node.name.rsplit("/", 1)[0]].discard(node.name.rsplit("/", 1)[1])
+            if node.parent not in stale:
+                node.root.remove()  # viser removes the nodes below it too
+        self._pending = [p for p in self._pending if p in self.nodes]
+        added: list[Path] = []
+        for path in frames:
+            self._add_with_parents(path, frames, parent_of, added)
         for path, frame in frames.items():
             self.nodes[path].frame = frame
-        return added, [p for p in removed if p not in frames]
+        self._reindex(stale)
+        return added, [p for p in stale if p not in frames]
 
-    def _add(self, path: Path, frame: Frame) -> None:
-        scene = self.server.scene
-        name = node_name(path)
-        root = scene.add_frame(name, show_axes=False)
-        axes = scene.add_frame(
-            f"{name}/axes",
-            show_axes=True,
-            axes_length=self.axes_length,
-            axes_radius=self.axes_length / 25,
-            origin_radius=self.axes_length / 12,
-            visible=self.show_frames,
-        )
-        visuals = []
-        for i, shape in enumerate(frame.visuals if isinstance(frame, RigidBody) else ()):
-            glb = self.assets.glb(shape.geometry)
-            if glb is not None:
-                wxyz, position = _shape_pose(shape)
-                visuals.append(
-                    scene.add_glb(
-                        f"{name}/visual_{i}",
-                        glb,
-                        wxyz=wxyz,
-                        position=position,
-                        visible=self.show_visuals,
-                        cast_shadow=self.shadows,
-                        receive_shadow=self.shadows,
-                    )
-                )
-        self.nodes[path] = _Node(frame, root, axes, visuals)
-        if self.show_collisions:
-            self._collisions(self.nodes[path], path)
+    def _add_with_parents(
+        self, path: Path, frames: Mapping[Path, Frame], parent_of: dict, added: list[Path]
+    ) -> None:
+        chain = []
+        while path is not None and path not in self.nodes and path not in chain:
+            chain.append(path)
+            path = parent_of[path]
+        for p in reversed(chain):
+            self._add(p, frames[p], parent_of[p])
+            added.append(p)
 
-    def _collisions(self, node: _Node, path: Path) -> list[Any]:
-        if node.collisions is None:
-            node.collisions = []
-            shapes = node.frame.collisions if isinstance(node.frame, RigidBody) else ()
-            for i, shape in enumerate(shapes):
-                triangles = self.assets.triangles(shape.geometry)
-                if triangles is not None:
-                    wxyz, position = _shape_pose(shape)
-                    node.collisions.append(
-                        self.server.scene.add_mesh_simple(
-                            f"{node_name(path)}/collision_{i}",
-                            *triangles,
-                            color=COLLISION_RGB,
-                            opacity=0.5,
-                            wxyz=wxyz,
-                            position=position,
-                            cast_shadow=False,
-                            receive_shadow=False,
-                        )
-                    )
-        return node.collisions
+    def _add(self, path: Path, frame: Frame, parent: Path | None) -> None:
+        base = self.nodes[parent].name if parent is not None else ROOT
+        taken = self._labels.setdefault(base, set())
+        label = _label(path)
+        if label in taken:
+            label = "|".join(path) or "root"
+        k, unique = 1, label
+        while unique in taken:
+            k, unique = k + 1, f"{label}#{k}"
+        taken.add(unique)
+        name = f"{base}/{unique}"
+        root = self.server.scene.add_frame(name, show_axes=False)
+        self.nodes[path] = node = Node(frame, parent, name, root)
+        if self.show_frames:
+            add_axes(self, node)
+        self._pending.append(path)
 
-    def _remove(self, path: Path) -> None:
-        node = self.nodes.pop(path)
-        for handle in [*node.visuals, *(node.collisions or []), node.axes, node.root]:
-            handle.remove()
+    @property
+    def pending(self) -> int:
+        """Number of frames whose visual meshes are not in the scene yet."""
+        return len(self._pending)
+
+    def add_pending(self, seconds: float | None = None) -> int:
+        """Add the visual meshes (and collision shapes, if shown) of the frames added by
+        :meth:`sync`, for about ``seconds`` at most (None: all). Returns how many frames
+        wait still."""
+        deadline = None if seconds is None else time.monotonic() + seconds
+        while self._pending and (deadline is None or time.monotonic() < deadline):
+            node = self.nodes[self._pending.pop(0)]
+            add_visuals(self, node)
+            if self.show_collisions:
+                add_collisions(self, node)
+        return len(self._pending)
 
     def clear(self) -> None:
-        for path in list(self.nodes):
-            self._remove(path)
+        """Remove every node."""
+        self.sync({})
 
+    def _reindex(self, stale: set[Path]) -> None:
+        old_world = {p: self._world[i] for p, i in self._index.items() if p in self.nodes}
+        old_sent = {p: self._sent[i] for p, i in self._index.items() if p not in stale}
+        self._index = {p: i for i, p in enumerate(self.nodes)}
+        self._parents = np.array(
+            [self._index[n.parent] if n.parent is not None else -1 for n in self.nodes.values()],
+            dtype=int,
+        )
+        nan = np.full((4, 4), np.nan)
+        self._world = np.array([old_world.get(p, nan) for p in self.nodes]).reshape(-1, 4, 4)
+        self._sent = np.array([old_sent.get(p, nan) for p in self.nodes]).reshape(-1, 4, 4)
+
+    # -- poses -----------------------------------------------------------------------------
     def set_poses(self, poses: Mapping[Path, np.ndarray], *, tolerance: float = 1e-9) -> int:
-        """Move the frames to ``poses`` (T_world_frame); only frames that moved are sent.
-        Returns the number of frames sent."""
-        paths = [p for p in poses if p in self.nodes]
-        if not paths:
+        """Place the frames at ``poses`` (T_root_frame; frames not given keep theirs). Only
+        nodes whose pose relative to their parent changed are sent. Returns how many."""
+        given = [(self._index[p], T) for p, T in poses.items() if p in self._index]
+        if not given:
             return 0
-        new = np.stack([poses[p] for p in paths])
-        old = np.stack([self.nodes[p].pose for p in paths])
-        # NaN (never sent) compares as moved
-        still = np.abs(new - old).reshape(len(paths), -1).max(axis=1) <= tolerance
-        moved = [i for i in range(len(paths)) if not still[i]]
-        if not moved:
+        rows, values = zip(*given, strict=True)
+        self._world[list(rows)] = np.asarray(values, dtype=float).reshape(-1, 4, 4)
+        relative = _relative(self._world, self._parents)
+        # NaN (never sent) compares as moved; a NaN pose (parent never placed) is not sent
+        moved = ~(np.abs(relative - self._sent).reshape(-1, 16).max(axis=1) <= tolerance)
+        moved &= np.isfinite(relative).reshape(-1, 16).all(axis=1)
+        indices = np.flatnonzero(moved)
+        if not len(indices):
             return 0
-        wxyz, position = _wxyz_position(new[moved])
-        for j, i in enumerate(moved):
-            node = self.nodes[paths[i]]
-            node.pose = new[i]
-            node.root.wxyz = wxyz[j]
-            node.root.position = position[j]
-        return len(moved)
+        wxyz, position = wxyz_position(relative[indices])
+        nodes = list(self.nodes.values())
+        for j, i in enumerate(indices):
+            nodes[i].root.wxyz = wxyz[j]
+            nodes[i].root.position = position[j]
+        self._sent[indices] = relative[indices]
+        return len(indices)
 
+    def world_pose(self, path: Path) -> np.ndarray:
+        """T_root_frame last given for ``path`` (NaN if none was)."""
+        return self._world[self._index[path]].copy()
+
+    # -- display ---------------------------------------------------------------------------
     def set_visibility(
         self,
         *,
@@ -168,13 +183,14 @@ class BodyNodes:
             self.show_collisions = collisions
         if frames is not None:
             self.show_frames = frames
-        for path, node in self.nodes.items():
-            for handle in node.visuals:
+        for node in self.nodes.values():
+            for handle in node.visuals or ():
                 handle.visible = self.show_visuals
-            if self.show_collisions or node.collisions:
-                for handle in self._collisions(node, path):
+            if node.visuals is not None and (self.show_collisions or node.collisions):
+                for handle in add_collisions(self, node):
                     handle.visible = self.show_collisions
-            node.axes.visible = self.show_frames
+            if self.show_frames or node.axes is not None:
+                add_axes(self, node).visible = self.show_frames
 
     def frame_camera(self) -> bool:
         """Point the camera (new and connected clients) at the frames; False if none."""
@@ -194,30 +210,27 @@ class BodyNodes:
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Lower and upper corner of the frames' origins (None without frames)."""
-        points = [n.pose[:3, 3] for n in self.nodes.values() if np.isfinite(n.pose).all()]
-        if not points:
+        points = self._world[:, :3, 3]
+        points = points[np.isfinite(points).all(axis=1)]
+        if not len(points):
             return None
-        return np.min(points, axis=0), np.max(points, axis=0)
+        return points.min(axis=0), points.max(axis=0)
 
 
-def _same(a: Frame, b: Frame) -> bool:
-    """Same geometry (the shapes are immutable and shared between versions of a body)."""
-    if a is b:
-        return True
-    if isinstance(a, RigidBody) != isinstance(b, RigidBody):
-        return False
-    if not isinstance(a, RigidBody) or not isinstance(b, RigidBody):
-        return True
-    return _shapes_same(a.visuals, b.visuals) and _shapes_same(a.collisions, b.collisions)
+def _parent(path: Path, frames: Mapping[Path, Frame]) -> Path | None:
+    parent = frames[path].parent
+    return parent if parent is not None and parent != path and parent in frames else None
 
 
-def _shapes_same(a: tuple[Shape, ...], b: tuple[Shape, ...]) -> bool:
-    return len(a) == len(b) and all(
-        x is y or (x.geometry == y.geometry and np.array_equal(x.T_link_shape, y.T_link_shape))
-        for x, y in zip(a, b, strict=True)
-    )
-
-
-def _shape_pose(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
-    wxyz, position = _wxyz_position(np.asarray(shape.T_link_shape, dtype=float))
-    return wxyz[0], position[0]
+def _relative(world: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """T_parent_frame of every node from the T_root_frame of it and of its parent."""
+    out = world.copy()
+    child = parents >= 0
+    if child.any():
+        T = world[parents[child]]
+        inverse = np.zeros_like(T)
+        inverse[:, :3, :3] = np.swapaxes(T[:, :3, :3], 1, 2)
+        inverse[:, :3, 3] = -np.einsum("nij,nj->ni", inverse[:, :3, :3], T[:, :3, 3])
+        inverse[:, 3, 3] = 1.0
+        out[child] = inverse @ world[child]
+    return out

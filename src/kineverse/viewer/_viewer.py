@@ -18,13 +18,21 @@ from ._scene import BodyNodes
 
 __all__ = ["Viewer", "server_url", "start_server"]
 
-#: Seconds between slider updates while values stream in (the view itself follows every one).
-SLIDER_PERIOD = 0.2
+#: Seconds between slider and status updates while values stream in (the view itself
+#: follows every one).
+PANEL_PERIOD = 0.2
+#: Seconds of adding meshes between two pose updates while a model's meshes load.
+MESH_SECONDS = 0.05
 
 
-def start_server(host: str, port: int, *, shadows: bool = False) -> Any:
+def start_server(host: str, port: int, *, shadows: bool = False, environment: bool = False) -> Any:
     """A viser server on ``host:port`` (its own bundled client; nothing from the internet),
-    z up, with a ground grid; shadows cost much in software WebGL, so they are opt-in."""
+    z up, with a ground grid.
+
+    Shadows and the environment map (image-based lighting) cost much in software WebGL:
+    the browser builds the map's prefiltered cube maps before it shows anything (8–20 s
+    on two CPU cores without a GPU), so both are opt-in; without the map a hemisphere
+    light beside viser's two directional lights lights the (non-metallic) meshes."""
     import viser
 
     try:
@@ -36,6 +44,15 @@ def start_server(host: str, port: int, *, shadows: bool = False) -> Any:
         ) from exc
     server.scene.set_up_direction("+z")
     server.scene.configure_default_lights(cast_shadow=shadows)
+    if not environment:
+        server.scene.configure_environment_map(None)
+        server.scene.add_light_hemisphere(
+            "/kineverse_sky",
+            sky_color=(255, 255, 255),
+            ground_color=(110, 110, 120),
+            intensity=1.5,
+            position=(0.0, 0.0, 1.0),  # three.js lights the sky side from its position
+        )
     server.scene.add_grid(
         "/grid",
         width=20,
@@ -74,6 +91,8 @@ class Viewer:
         rate: float = 60.0,
         title: str = "Kineverse",
         shadows: bool = False,
+        environment: bool = False,
+        assets: AssetCache | None = None,
     ) -> None:
         if not rate > 0:
             raise KineverseError(f"rate must be positive, got {rate}")
@@ -81,8 +100,8 @@ class Viewer:
         self.root = Path(root)
         self.rate = float(rate)
         self.title = title
-        self.server = start_server(host, port, shadows=shadows)
-        self.assets = AssetCache()
+        self.server = start_server(host, port, shadows=shadows, environment=environment)
+        self.assets = assets if assets is not None else AssetCache()
         self.nodes = BodyNodes(self.server, self.assets, shadows=shadows)
         self.panel = Panel(self.server, self.nodes, self._slider_moved)
         #: Configuration values by symbol (sliders, :meth:`set_values`, joint states).
@@ -99,8 +118,9 @@ class Viewer:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._camera_set = False
-        self._sliders_shown = 0.0
-        self._sliders_stale = False
+        self._panel_shown = 0.0
+        self._panel_stale = False
+        self._shown_version = -1
         self._handle = model.on_path(self.root, self._mark_model)
         self._thread = threading.Thread(target=self._loop, daemon=True, name="kineverse-viewer")
         self._thread.start()
@@ -113,6 +133,17 @@ class Viewer:
     def version(self) -> int:
         """The model version the view shows (in its status line)."""
         return self.model.version
+
+    def set_model(self, model: Model) -> None:
+        """Show ``model`` instead (and follow its events from now on).
+
+        ``kineverse view FILE`` serves an empty model first and sets the file's once it is
+        read, so the browser loads its page meanwhile."""
+        with self._lock:
+            self._handle.remove()
+            self.model = model
+            self._handle = model.on_path(self.root, self._mark_model)
+        self._mark_model()
 
     # -- inputs ----------------------------------------------------------------------------
     def _mark_model(self, _paths: Any = None) -> None:
@@ -162,39 +193,47 @@ class Viewer:
         if self.poses is None:
             return
         now = time.monotonic()
-        sliders_due = now - self._sliders_shown >= SLIDER_PERIOD
-        if dirty or (self._sliders_stale and sliders_due):
-            poses = self.poses(values) if dirty else {}
-            with self.server.atomic():
-                self.nodes.set_poses(poses)
-                # sliders follow at a few Hz: each one moved is a widget to redraw
-                self._sliders_stale = dirty or self._sliders_stale
-                if sliders_due:
+        panel_due = now - self._panel_shown >= PANEL_PERIOD
+        if dirty or (self._panel_stale and panel_due):
+            with self.server.atomic():  # one message window per update
+                if dirty:
+                    self.nodes.set_poses(self.poses(values))
+                    self.updates += 1
+                self._panel_stale = True
+                # the sliders and the status line follow at a few Hz (each one changed is
+                # a widget for the browser to redraw), a new model version at once
+                if panel_due or self._shown_version != self.version:
                     shown = {s: values[s] for s in self.poses.symbols if s in values}
                     self.panel.show_values(shown)
-                    self._sliders_shown, self._sliders_stale = now, False
-                if dirty:
-                    self.updates += 1
                     self._status()
+                    self._panel_shown, self._panel_stale = now, False
             if not self._camera_set and self.nodes.nodes:
                 self._camera_set = self.nodes.frame_camera()
+        if self.nodes.pending:  # meshes after the frames: poses and sliders work meanwhile
+            self.nodes.add_pending(MESH_SECONDS)
+            self._panel_stale = True
+            self._wake.set()
 
     def _rebuild(self) -> None:
-        poses = FramePoses(self.model, self.root)
+        with self._lock:
+            model = self.model
+        poses = FramePoses(model, self.root)
         with self.server.atomic():
             self.nodes.sync(poses.frames)
             with self._lock:
-                self.values.update(self.panel.set_dofs(self.model, poses.symbols, self.values))
-            self.panel.set_paths(self.model)
+                self.values.update(self.panel.set_dofs(model, poses.symbols, self.values))
+            self.panel.set_paths(model)
             self.poses = poses
             self.rebuilds += 1
             self._values_dirty = True  # new frames get their poses; moved ones are resent
 
     def _status(self) -> None:
         n_dofs = len(self.poses.symbols) if self.poses else 0
+        loading = f" · {self.nodes.pending} meshes to load" if self.nodes.pending else ""
+        self._shown_version = self.version
         self.panel.status.content = (
-            f"**{self.title}** · version {self.version} · {len(self.nodes.nodes)} "
-            f"frames · {n_dofs} DoFs · update {self.updates}"
+            f"**{self.title}** · version {self._shown_version} · {len(self.nodes.nodes)} "
+            f"frames · {n_dofs} DoFs{loading} · update {self.updates}"
         )
 
     def close(self) -> None:
