@@ -98,17 +98,22 @@ def test_the_pr2_is_drawn_and_a_slider_moved_in_the_page_moves_its_torso(
 
 
 @pytest.fixture
-def world(tmp_path):
-    """A model server and a live viewer in their own Zenoh sessions on loopback."""
+def endpoint():
     import socket
-
-    from kineverse.network import ModelServer, open_session
-    from kineverse.viewer import LiveViewer
 
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
     endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
     s.close()
+    return endpoint
+
+
+@pytest.fixture
+def world(endpoint):
+    """A model server and a live viewer in their own Zenoh sessions on loopback."""
+    from kineverse.network import ModelServer, open_session
+    from kineverse.viewer import LiveViewer
+
     server_session = open_session(listen=[endpoint])
     viewer_session = open_session(connect=[endpoint])
     client_session = open_session(connect=[endpoint])
@@ -193,6 +198,80 @@ def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser
         assert wait_for(lambda: not any(str(p).startswith("pr2") for p in viewer.nodes.nodes))
         third = wait_changed(page, second, 1000)
         assert changed(scene_region(second), scene_region(third)).sum() > 1000
+        assert only_local(page) == []
+    finally:
+        page.close()
+
+
+def move_slider(page, viewer, symbol, key="End"):
+    """Move ``symbol``'s slider in the page as a user does (focus, then a key)."""
+    slider = page.page.get_by_role("slider").nth(list(viewer.panel.sliders).index(symbol))
+    slider.focus()
+    page.page.keyboard.press(key)
+    handle = viewer.panel.sliders[symbol]
+    target = handle.max if key == "End" else handle.min
+    assert wait_for(lambda: abs(viewer.values.get(symbol, 0.0) - target) < 1e-9)
+
+
+def test_base_joints_uploaded_and_inserted_live_get_sliders_that_move_the_robot(
+    browser, world, endpoint, tmp_path
+):
+    import json
+    import subprocess
+    import sys
+
+    from kineverse.kinematics import Connect, OmniBaseJoint
+    from kineverse.model import Create, InsertAfter, Path
+    from kineverse.network import ModelClient
+
+    server, viewer, session = world
+    page = open_page(browser, viewer)  # an empty world, open in the browser
+    try:
+        # kineverse upload ... --base omni while the viewer runs
+        cmd = [sys.executable, "-m", "kineverse", "upload", str(URDFS["testbot"]), "--prefix"]
+        cmd += ["bot", "--base", "omni", "--world", "view", "--connect", endpoint]
+        cmd += ["--timeout", "20"]
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        version = json.loads(done.stdout)["version"]
+        assert page.wait_for_status(f"version {version}", timeout=10.0)
+        first = wait_drawn(page, 1000)
+        page.save(tmp_path / "omni_uploaded.png")
+        x = km.Position("bot/joints/base/x")
+        assert wait_for(lambda: x in viewer.panel.sliders)
+        move_slider(page, viewer, x)  # to +2 m: the robot drives across the floor
+        moved = wait_changed(page, first, 1000)
+        page.save(tmp_path / "omni_moved.png")
+        assert changed(scene_region(first), scene_region(moved)).sum() > 1000
+
+        # a base joint inserted into a robot already shown: its frames hang from the base now
+        version = upload(session, URDFS["testbot"], prefix="arm")
+        assert page.wait_for_status(f"version {version}", timeout=10.0)
+        root = Path("arm/links") / server.model.get("arm").root
+        assert wait_for(lambda: root in viewer.nodes.nodes and viewer.nodes.pending == 0)
+        assert viewer.nodes.nodes[root].parent is None
+        before = wait_changed(page, moved, 500)
+        base = OmniBaseJoint("arm/joints/base", Path("world"), root)
+        client = ModelClient(session, "view")
+        try:
+            create, connect = f"create {base.name}", f"connect world {root}"
+            version = client.submit(
+                [
+                    InsertAfter(f"create {root}", create, Create(base.name, base)),
+                    InsertAfter(create, connect, Connect(base.name, base.parent, root)),
+                ]
+            )
+        finally:
+            client.close()
+        assert page.wait_for_status(f"version {version}", timeout=10.0)
+        ax, theta = km.Position("arm/joints/base/x"), km.Position("arm/joints/base/theta")
+        assert wait_for(lambda: ax in viewer.panel.sliders and theta in viewer.panel.sliders)
+        assert viewer.nodes.nodes[root].parent == Path("world")
+        assert wait_for(lambda: viewer.nodes.pending == 0)
+        move_slider(page, viewer, ax, "Home")  # to -2 m: the arm's gantry drives off
+        gone = wait_changed(page, before, 1000)
+        page.save(tmp_path / "inserted_moved.png")
+        assert changed(scene_region(before), scene_region(gone)).sum() > 1000
         assert only_local(page) == []
     finally:
         page.close()

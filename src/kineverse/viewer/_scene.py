@@ -199,13 +199,13 @@ class BodyNodes:
             return False
         lo, hi = bounds
         centre = (lo + hi) / 2
-        size = max(float(np.max(hi - lo)), 1.0)
+        size = max(float(np.max(hi - lo)), 1.0) + 1.0  # origins only: room for the meshes
         eye = tuple(centre + np.array([0.7, -1.0, 0.6]) * size)
         cameras = [self.server.initial_camera]
         cameras += [c.camera for c in self.server.get_clients().values()]
-        for camera in cameras:
-            camera.look_at = tuple(centre)
+        for camera in cameras:  # position first: viser moves look_at along with it
             camera.position = eye
+            camera.look_at = tuple(centre)
         return True
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
