@@ -11,8 +11,8 @@ import warnings
 import pytest
 
 from kineverse import math as km
-from kineverse.apps import position_limits, robot_positions, robot_setup, scenario_model
-from kineverse.motion import contact_model
+from kineverse.apps import robot_positions, robot_setup, scenario_model
+from kineverse.motion import contact_model, position_limits
 
 DRAWER = "iai_kitchen/joints/sink_area_left_upper_drawer_main_joint"
 
@@ -71,7 +71,7 @@ def test_a_push_on_a_lagging_estimate_follows_through_to_closed():
     assert closed_at is not None and closed_at < 12.0, (x, closed_at)
 
 
-def test_a_differential_drive_fetch_with_its_urdf_wheels_builds_a_pusher():
+def test_fetch_on_its_differential_drive_closes_the_drawer_on_a_lagging_estimate():
     # the URDF's wheel joints are the diff drive's wheels: controlled once, not twice
-    x, _ = _closed_loop("fetch", lag=0, seconds=0.1)
-    assert x == pytest.approx(0.3, abs=0.01)
+    x, closed_at = _closed_loop("fetch", lag=3, seconds=16.0)
+    assert closed_at is not None and closed_at < 14.0, (x, closed_at)

@@ -11,7 +11,6 @@ from typing import TYPE_CHECKING as _TYPE_CHECKING
 from typing import Any as _Any
 
 from ._idle import IdleController as IdleController
-from ._idle import position_limits as position_limits
 from ._idle import robot_controls as robot_controls
 from ._idle import robot_positions as robot_positions
 from ._monitor import OpenMonitor as OpenMonitor

@@ -4,7 +4,6 @@ the waiting pose, keep the camera tilted down and sweep the gaze along the kitch
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -15,7 +14,7 @@ from ..model import Constraint, Model, Path
 from ..motion import ControlledValue, QPController, SoftConstraint, rate
 from ._scenario import RobotSetup
 
-__all__ = ["IdleController", "position_limits", "robot_controls", "robot_positions"]
+__all__ = ["IdleController", "robot_controls", "robot_positions"]
 
 
 def robot_positions(model: Model, setup: RobotSetup) -> set[km.Symbol]:
@@ -24,20 +23,6 @@ def robot_positions(model: Model, setup: RobotSetup) -> set[km.Symbol]:
     for path in frames(model, setup.prefix):
         positions |= frame_symbols(model, path)
     return positions
-
-
-def position_limits(model: Model, symbols: Iterable[km.Symbol]) -> dict[str, tuple[float, float]]:
-    """Numeric position limits by DoF name, from the model's constraints on each symbol
-    itself (DoF without such a constraint are left out)."""
-    wanted = {s for s in symbols if s.order == 0}
-    out: dict[str, tuple[float, float]] = {}
-    for c in model.constraints_affecting(wanted).values():
-        if isinstance(c.expr, km.Symbol) and c.expr in wanted:
-            try:
-                out[c.expr.dof] = (float(c.lower), float(c.upper))
-            except (TypeError, ValueError):
-                continue
-    return out
 
 
 def robot_controls(

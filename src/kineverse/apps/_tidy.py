@@ -16,9 +16,10 @@ import numpy as np
 from .. import math as km
 from ..errors import KineverseError, QPError
 from ..model import Path
+from ..motion import position_limits
 from ..network import PROTOCOL_VERSION, OperationsClient
 from ..sim import SimKeys, command_message, read_state
-from ._idle import IdleController, position_limits, robot_positions
+from ._idle import IdleController, robot_positions
 from ._monitor import OpenMonitor
 from ._scenario import RobotSetup
 

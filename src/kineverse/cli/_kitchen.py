@@ -93,7 +93,8 @@ def add_demo(demos: Any) -> None:
         "--open sink_area_trash_drawer_main=0.3@3 --duration 40 --out kitchen",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--robot", choices=ROBOTS, default="pr2", help="(default: %(default)s)")
+    p.add_argument("--robot", choices=ROBOTS, default="pr2", help="pr2 (omni base), fetch "
+                   "(differential drive) or fetch-omni (default: %(default)s)")  # fmt: skip
     p.add_argument("--noise", type=float, default=0.01, metavar="ALPHA",
                    help="α of σ = 2^(α·d) − 1 (default: %(default)s)")  # fmt: skip
     p.add_argument("--open", action="append", default=None, metavar="PART=Q@T",

@@ -6,11 +6,13 @@ from ._avoidance import CollisionAvoidance as CollisionAvoidance
 from ._contact import ContactModel as ContactModel
 from ._contact import contact_model as contact_model
 from ._contact import rate as rate
+from ._contact import surface_shift as surface_shift
 from ._explore import explore_goals as explore_goals
 from ._integrator import Integrator as Integrator
 from ._integrator import Recorder as Recorder
 from ._integrator import RunResult as RunResult
 from ._integrator import run as run
+from ._limits import position_limits as position_limits
 from ._loops import ConfigurationSolver as ConfigurationSolver
 from ._loops import loop_closure as loop_closure
 from ._pushing import PushingController as PushingController

@@ -29,7 +29,7 @@ from .. import math as km
 from ..errors import KineverseError
 from ..model import Constraint
 
-__all__ = ["NAVIGATION", "ContactModel", "contact_model", "rate"]
+__all__ = ["NAVIGATION", "ContactModel", "contact_model", "rate", "surface_shift"]
 
 _BIG = 1e9
 NAVIGATION = ("cross", "linear", "cubic")
@@ -70,6 +70,7 @@ class ContactModel:
     constraints: dict[str, Constraint]
     parameters: tuple[km.Symbol, ...]
     offset: float
+    along: Any  # n·∂p/∂x: how fast the object's point moves along n per unit of the DoF
     _tangent: list[Any]
     _misalignment: Any
 
@@ -172,6 +173,28 @@ def contact_model(
         ),
         f"{name}/inanimate": Constraint(-c * _BIG, c * _BIG, dof.derivative()),
     }
+    along = sum((ni * dp[i, 0] for i, ni in enumerate(n)), km.as_expr(0.0))
     return ContactModel(
-        name, dof, r, p, n, d, c, constraints, tuple(sym), offset, t_a, misalignment
+        name, dof, r, p, n, d, c, constraints, tuple(sym), offset, along, t_a, misalignment
     )
+
+
+def surface_shift(
+    distance: float,
+    along: float,
+    direction: float,
+    x: float,
+    bounds: tuple[float, float] = (-np.inf, np.inf),
+    limit: float = 0.05,
+) -> float:
+    """How far the object's DoF (at ``x``) must move towards ``direction`` for a link
+    ``distance`` (< 0) inside it to be on its surface again: the gap changes by −``along``
+    per unit of the DoF. 0 when the normal is across the motion (|along| < 0.5: a side of
+    the object) or the shift would go the other way; at most ``limit``, within ``bounds``."""
+    if distance >= 0 or abs(along) < 0.5:
+        return 0.0
+    shift = distance / along
+    if shift * direction <= 0:
+        return 0.0
+    shift = float(np.clip(shift, -limit, limit))
+    return float(np.clip(x + shift, *bounds)) - x

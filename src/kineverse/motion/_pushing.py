@@ -17,8 +17,9 @@ from .. import math as km
 from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, bodies_moving_with, frame_symbols
 from ..model import Model, Path, PathLike
-from ._contact import Navigation, contact_model, rate
+from ._contact import Navigation, contact_model, rate, surface_shift
 from ._integrator import Integrator
+from ._limits import position_limits
 from ._pushing_problem import robot_problem
 from ._qp import QPController, SoftConstraint
 
@@ -172,20 +173,13 @@ class PushingController:
             (*self.qp.state_symbols, *self.parameters),
             backend=backend,
         )
-        # how fast the object's witness point moves along n per unit of the target
-        dp = km.jacobian(km.vstack(self.contact.p), [target.derivative()])
-        along = sum((n * dp[i, 0] for i, n in enumerate(self.contact.n)), km.as_expr(0.0))
         self._along = km.compile(
-            km.vstack([along]), (*self.qp.state_symbols, *self.parameters), backend=backend
+            km.vstack([self.contact.along]),
+            (*self.qp.state_symbols, *self.parameters),
+            backend=backend,
         )
         self.last_correction = 0.0
-        self._bounds = (-np.inf, np.inf)  # the target's position limits, if numbers
-        for c in model.constraints_affecting({target}).values():
-            if isinstance(c.expr, km.Symbol) and c.expr == target:
-                try:
-                    self._bounds = (float(c.lower), float(c.upper))
-                except (TypeError, ValueError):
-                    pass
+        self._bounds = position_limits(model, [target]).get(target.dof, (-np.inf, np.inf))
         involved = [self.contact_link, *self.bodies]
         syms: set[km.Symbol] = set()
         for b in involved:
@@ -227,7 +221,7 @@ class PushingController:
             far = abs(self.goal - x) >= self.closed_tolerance / 2
             self._direction = float(np.sign(self.goal - x)) if far else 0.0
         self.last_correction = 0.0
-        if self.contact_correction and cp.distance < 0 and self._direction:
+        if self.contact_correction and cp.distance < 0:
             shift = self._correction(state, cp, dt)
             if shift:
                 state = {**state, self.target: x + shift}
@@ -264,8 +258,8 @@ class PushingController:
         )
 
     def _correction(self, state: Mapping[km.Symbol, float], cp: Any, dt: float) -> float:
-        """The shift of the target (towards the goal, at most ``max_correction``) that
-        brings the penetrating contact link back onto the object's surface (0: none)."""
+        """The shift of the target that brings the penetrating contact link back onto
+        the object's surface (:func:`~kineverse.motion.surface_shift`; 0: none)."""
         direction = float(self._direction or 0.0)
         params = self._params.copy()
         n = len(self.contact.parameters)
@@ -274,14 +268,8 @@ class PushingController:
         )
         values = [state.get(s, 0.0) for s in self.qp.state_symbols]
         along = float(np.ravel(self._along(np.concatenate([values, params])))[0])
-        if abs(along) < 0.5:  # the normal is across the motion (a side of the object)
-            return 0.0
-        shift = cp.distance / along  # the gap changes by −along per unit of the target
-        if shift * direction <= 0:
-            return 0.0
-        shift = float(np.clip(shift, -self.max_correction, self.max_correction))
         x = state.get(self.target, 0.0)
-        return float(np.clip(x + shift, *self._bounds)) - x
+        return surface_shift(cp.distance, along, direction, x, self._bounds, self.max_correction)
 
     def at_rest(self, tolerance: float = 1e-3) -> bool:
         """Whether doing nothing was feasible in the last solve: no bound of it (box or
