@@ -3,7 +3,8 @@ sub-tree) at σ = 0 / 5 mm + 2° / 10 mm + 5° / 20 mm + 10° and with 10 % outl
 10 mm + 5°, Kineverse's families beside the Sturm-style baseline (fixed, prismatic,
 revolute) on the same observations; the gallery's mechanisms at 10 mm + 5° with 10 %
 outliers; and the time to fit one 1-DoF edge (a hinge) from 200 observations, every
-family, median of 5 (``fit_ms_per_edge``; the baseline's families beside it).
+family, median of 5 (``fit_ms_per_edge`` wall time, ``fit_cpu_ms_per_edge`` this process'
+CPU time: on a loaded machine the wall time mostly waits; the baseline's beside them).
 
 ``family_accuracy`` and ``structure_accuracy`` are shares (1.0 = 23/23); ``axis_error_deg``
 is over the joints whose family is right. ``mechanisms.<name>.family`` is the family found
@@ -67,14 +68,16 @@ def _mechanisms(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _fit_ms(families: tuple[str, ...], repeat: int = 5) -> float:
+def _fit_ms(families: tuple[str, ...], repeat: int = 5) -> tuple[float, float]:
+    """Median wall and CPU (this process) time [ms] of one edge's estimate."""
     obs, _ = observe(hinge(200), TARGET, np.random.default_rng(7))
-    times = []
+    wall, cpu = [], []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         estimate_articulation(obs, families, root="frame", noise=TARGET.noise)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times) * 1e3
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return statistics.median(wall) * 1e3, statistics.median(cpu) * 1e3
 
 
 def run(steps: int, seed: int, progress: bool, scope: str) -> dict[str, Any]:
@@ -82,6 +85,7 @@ def run(steps: int, seed: int, progress: bool, scope: str) -> dict[str, Any]:
     kitchen = evaluate(levels, ["kitchen"], steps, seed, progress, scope)
     rows = aggregate(kitchen)
     mech = evaluate([TARGET], ["mechanisms"], steps, seed, progress)
+    (wall, cpu), (base_wall, base_cpu) = _fit_ms(FULL), _fit_ms(BASELINE)
     return {
         "kitchen": {
             "levels": [_level(r) for r in rows if r["method"] == "kineverse"],
@@ -89,8 +93,10 @@ def run(steps: int, seed: int, progress: bool, scope: str) -> dict[str, Any]:
             "scope": scope,
         },
         "mechanisms": _mechanisms(mech),
-        "fit_ms_per_edge": _fit_ms(FULL),
-        "baseline_fit_ms_per_edge": _fit_ms(BASELINE),
+        "fit_ms_per_edge": wall,
+        "fit_cpu_ms_per_edge": cpu,
+        "baseline_fit_ms_per_edge": base_wall,
+        "baseline_fit_cpu_ms_per_edge": base_cpu,
         "kitchen_seconds": {
             m: sum(r["seconds"] for r in rows if r["method"] == m)
             for m in ("kineverse", "baseline")

@@ -140,7 +140,7 @@ def plot(outdir: FilePath, summary: dict[str, Any]) -> list[FilePath]:
         axes[0, col].set_title(f"{group}: family accuracy")
         axes[0, col].set_ylim(0, 1.12)
         axes[1, col].set_title(f"{group}: axis angle error [°]")
-        axes[1, col].set_yscale("log")
+        axes[1, col].set_ylim(bottom=0)
         for ax in axes[:, col]:
             ax.set_xticks(x, [lb.replace(" + ", "\n+ ") for lb in labels], fontsize=7)
             ax.grid(alpha=0.3)
