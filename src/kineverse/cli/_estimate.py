@@ -94,7 +94,7 @@ def _print_table(result: Any) -> None:
             text += f", x [{lo[0]:.3f}, {hi[0]:.3f}] m, y [{lo[1]:.3f}, {hi[1]:.3f}] m"
             text += f", θ [{lo[2]:.3f}, {hi[2]:.3f}] rad"
         elif fit.family != "fixed" and len(q):
-            unit = "m" if fit.family == "prismatic" else "rad"
+            unit = {"prismatic": "m", "path": "(s along the path)"}.get(fit.family, "rad")
             text += f", range [{q.min():.3f}, {q.max():.3f}] {unit}"
         print(text + f", {fit.inliers.mean():.0%} inliers")
 
@@ -206,7 +206,8 @@ def add_commands(commands: Any) -> None:
     p = commands.add_parser(
         "estimate",
         help="learn an articulation model from observed poses (JSON lines or MCAP)",
-        description="Fit every joint family (fixed, prismatic, revolute, screw, planar) "
+        description="Fit every joint family (fixed, prismatic, revolute, screw, planar, "
+        "and a generic 1-DoF path) "
         "between every pair of "
         "observed parts (sample consensus, robust least squares, BIC), take the minimum "
         "spanning tree as the structure and print each edge; optionally save the learned "
