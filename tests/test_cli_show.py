@@ -33,5 +33,11 @@ def test_show_prints_formulas_json_and_numbers(server, capsys):  # noqa: F811
     assert shallow["type"] == "RigidBody" and shallow["pose"] == "…"
     assert main(["show", "bot/links/gripper_link", "--width", "20", *flags]) == 0
     assert "characters; --width to see more" in capsys.readouterr().out
+    # a joint's limits are scalar expressions: numbers at a configuration, too
+    joint = ["show", "bot/joints/elbow_joint", "--q", "bot/joints/elbow_joint=0.5", "--json"]
+    assert main([*joint, *flags]) == 0
+    limits = json.loads(capsys.readouterr().out)["constraints"]["position"]
+    assert isinstance(limits["lower"], float) and isinstance(limits["expr"], float)
+    assert limits["expr"] == 0.5
     assert main(["show", path, "--q", "nonsense", *flags]) == 1
     assert "--q expects DOF=VALUE" in capsys.readouterr().err

@@ -30,7 +30,9 @@ class View:
             return text
         values = {s: self.q.get(s, 0.0) for s in km.free_symbols(e)}
         number = np.asarray(km.subs(e, values), dtype=float) if values else np.asarray(e)
-        return float(number) if number.size == 1 else (np.round(number, 12) + 0.0).tolist()
+        if number.size == 1:
+            return float(number.reshape(-1)[0]) + 0.0  # (1, 1): no float() of 2-D arrays
+        return (np.round(number, 12) + 0.0).tolist()
 
     def plain(self, value: Any, level: int = 0) -> Any:
         """JSON-ready: dataclasses as {"type": ..., fields}, paths and symbols as text."""
