@@ -12,6 +12,7 @@ import numpy as np
 from .. import math as km
 from ..kinematics import DiffDriveJoint, Frame
 from ..model import Model
+from ._gallery_draw import draw_visuals
 
 __all__ = ["DECORATIONS"]
 
@@ -28,8 +29,6 @@ def _point(model: Model, path: str, state: dict) -> np.ndarray:
 def faucet(ax: Any, model: Model, state: dict) -> str:
     flow = float(_value(model.get("faucet/flow"), state).reshape(-1)[0])
     temperature = float(_value(model.get("faucet/temperature"), state).reshape(-1)[0])
-    from ._gallery_draw import draw_visuals
-
     handle = model.get("faucet/links/handle")  # in colour: grey on grey hid it in the base
     draw_visuals(ax, handle, _value(handle.pose, state).astype(float), color="tab:red", alpha=0.8)
     ax.view_init(elev=20, azim=-30)  # the spout and the lever from the side
@@ -79,8 +78,6 @@ def platform(ax: Any, model: Model, state: dict) -> str:
 
 
 def fetch_diffdrive(ax: Any, model: Model, state: dict) -> str:
-    from ._gallery_draw import draw_visuals
-
     body = model.get("fetch/links/base_link")  # upstream lacks its visual mesh: draw the
     pose = _value(body.pose, state).astype(float)  # collision mesh in its place
     draw_visuals(ax, dataclasses.replace(body, visuals=body.collisions), pose, color="tab:blue")

@@ -11,12 +11,7 @@ import numpy as np
 
 from .. import assets
 from .. import math as km
-from ..kinematics import (
-    Mesh,
-    RigidBody,
-    Shape,
-    frames,
-)
+from ..kinematics import Mesh, RigidBody, Shape, frames
 from ..model import Model
 
 MESHES = assets.ROOT / "kineverse_experiment_world" / "meshes"

@@ -9,9 +9,7 @@ from typing import Any
 import numpy as np
 
 from .. import math as km
-from ..kinematics import (
-    RigidBody,
-)
+from ..kinematics import RigidBody
 from ..model import Create, Model, Path, SetConstraint
 from . import fourbar
 from ._gallery_draw import numeric

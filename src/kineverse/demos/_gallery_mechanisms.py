@@ -8,13 +8,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .. import math as km
-from ..kinematics import (
-    BallJoint,
-    Connect,
-    RevoluteJoint,
-    RigidBody,
-    ScrewJoint,
-)
+from ..kinematics import BallJoint, Connect, RevoluteJoint, RigidBody, ScrewJoint
 from ..model import Create, Model, Path, SetConstraint
 from ._gallery_draw import mesh_visuals, numeric
 

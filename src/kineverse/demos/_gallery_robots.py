@@ -13,13 +13,7 @@ from .. import assets
 from .. import math as km
 from .._extras import install_hint
 from ..errors import MissingExtraError
-from ..kinematics import (
-    DiffDriveJoint,
-    Frame,
-    frames,
-    insert_joint,
-    load_urdf,
-)
+from ..kinematics import DiffDriveJoint, Frame, frames, insert_joint, load_urdf
 from ..model import Create, Model, Path
 from ._gallery_draw import numeric, symbols_of
 
