@@ -2,8 +2,9 @@
 
 ``kineverse demo gallery`` writes a PNG per example (frames drawn as a stick figure,
 matplotlib offscreen) and ``table_4_1.md``, the capability table, filled from the checks
-each example runs. The platform and the faucet are reconstructions from the parameters the
-issue quotes (thesis eq. 4.2–4.4 and 4.10–4.11), not transcriptions of the equations.
+each example runs. The platform and the faucet are reconstructions from the thesis'
+parameters (eq. 4.2–4.4 and 4.10–4.11, and its original code's offsets), not
+transcriptions of the equations.
 """
 
 from __future__ import annotations
