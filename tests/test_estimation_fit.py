@@ -235,3 +235,43 @@ def test_many_parts_moving_in_turn_keep_their_structure_and_skip_most_pairs():
     }
     compound = [e for e in result.pairs.values() if "compound" in e.reason]
     assert len(compound) >= 15  # of the 21 pairs of moving parts
+
+
+def test_the_relative_pose_covariance_matches_simulated_noise():
+    """The covariance `whitening` assumes for T_a⁻¹ T_b (lever arm and its correlation
+    with the rotation error) is the one two noisy part observations produce."""
+    from kineverse.estimation._estimate import pair_noise
+    from kineverse.estimation._refine import whitening
+    from kineverse.estimation._se3 import vee
+
+    rng = np.random.default_rng(12)
+    n = 20000
+    a, b = pose((0.3, -0.2, 0.5), (0.2, 0.1, 0.0)), pose((0.1, 0.4, -0.3), (0.9, -0.4, 0.3))
+    truth = np.linalg.inv(a) @ b
+    obs_a, obs_b = noisy(a[None].repeat(n, 0), rng), noisy(b[None].repeat(n, 0), rng)
+    rel = np.linalg.inv(obs_a) @ obs_b
+    res = np.concatenate(
+        [rel[:, :3, 3] - truth[:3, 3], vee(truth[:3, :3].T @ rel[:, :3, :3])], axis=1
+    )
+    white, _ = whitening(truth[None], pair_noise(NOISE, truth[None]))(res, np.zeros((n, 6, 1)))
+    # whitened residuals have unit covariance (to the Monte-Carlo error and 2nd order)
+    assert np.allclose(np.cov(white.T), np.eye(6), atol=0.06)
+
+
+def test_weighing_by_the_full_covariance_beats_a_scalar_noise():
+    from kineverse.estimation import Noise
+    from kineverse.estimation._estimate import pair_noise
+
+    full, scalar = [], []
+    for seed in range(8):
+        rng = np.random.default_rng(300 + seed)
+        axis, n = unit(rng.normal(size=3)), 120
+        base = pose(rng.normal(size=3) * 0.3, rng.normal(size=3))
+        rest = pose(t=unit(rng.normal(size=3)) * 0.8)  # the lever arm: 0.8 m
+        drawer = base @ slide_poses(axis, rest, open_close(0, 0.3, n, 0, slots=2))
+        rel = np.linalg.inv(noisy(base[None].repeat(n, 0), rng)) @ noisy(drawer, rng)
+        noise = pair_noise(NOISE, rel)
+        plain = Noise(position=noise.position, rotation=noise.rotation)
+        full.append(axis_error_deg(fit_family("prismatic", rel, noise).axis, axis))
+        scalar.append(axis_error_deg(fit_family("prismatic", rel, plain).axis, axis))
+    assert np.mean(full) < 0.8 * np.mean(scalar)

@@ -12,7 +12,17 @@ import numpy as np
 
 from ..errors import EstimationError
 from ._consensus import values
-from ._families import FAMILIES, PARAMS, TRUNCATION, FamilyFit, Noise, chi2, errors, fit_family
+from ._families import (
+    DOFS,
+    FAMILIES,
+    PARAMS,
+    TRUNCATION,
+    FamilyFit,
+    Noise,
+    chi2,
+    errors,
+    fit_family,
+)
 from ._observations import relative_poses, validate_observations
 from ._pairs import compound_pairs, moving, wild_steps
 
@@ -21,6 +31,7 @@ __all__ = ["Articulation", "Edge", "estimate_articulation"]
 _MIN_INLIERS = 0.5
 _MAX_AXIS_STD_DEG = 10.0
 _MIN_MOVING = 3  # inlier observations away from the rest pose
+_LATE = ("planar", "path")  # fitted only if they could beat the 1-DoF families' best
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,8 +109,8 @@ def _select(
     if fixed is None and "fixed" in families:
         fixed = fit_family("fixed", rel, noise)
     rest = None if fixed is None else fixed.offset
-    for family in sorted(families, key=lambda f: f == "path"):  # the path last
-        if family == "path" and fits and not _path_may_win(fits, rel, noise, wild):
+    for family in sorted(families, key=_LATE.count):  # planar and path last
+        if family in _LATE and fits and not _may_win(family, fits, rel, noise, wild):
             continue
         fit = fixed if family == "fixed" else fit_family(family, rel, noise, rest=rest)
         if fit is not None:
@@ -116,20 +127,28 @@ def _select(
     return Edge(parent, child, best, fits, True)
 
 
-def _path_may_win(
-    fits: Mapping[str, FamilyFit], rel: np.ndarray, noise: Noise, wild: np.ndarray | None
+def _may_win(
+    family: str,
+    fits: Mapping[str, FamilyFit],
+    rel: np.ndarray,
+    noise: Noise,
+    wild: np.ndarray | None,
 ) -> bool:
-    """Whether the path family could beat the best fit so far: it pays
-    Δk · log n more in the BIC and gains at most ~1 per extra parameter on inliers (noise)
-    and ``TRUNCATION`` per observation that moves but the best fit leaves an outlier (not
-    counting ``wild`` steps, outliers of a part)."""
+    """Whether ``family`` (planar or path) could beat the best 1-DoF fit so far. It pays
+    Δk · log n more in the BIC (gaining at most ~1 per extra parameter on inliers, the
+    noise), Δd · log n for each moving observation the best fit explains, and gains at
+    most ``TRUNCATION`` per observation that moves but the best fit leaves an outlier
+    (not counting ``wild`` steps, outliers of a part)."""
     best = min(fits.values(), key=lambda f: f.bic)
-    rest = best.poses()[:1] if best.family == "fixed" else best.offset[None]
-    unexplained = moving(rel, rest[0], noise, wild) & ~best.inliers
+    motion = moving(rel, best.offset if best.family != "path" else best.poses()[0], noise, wild)
     if wild is not None:
-        unexplained &= ~wild
-    extra = PARAMS["path"] - PARAMS[best.family]
-    return unexplained.sum() * TRUNCATION > extra * (np.log(len(rel)) - 1)
+        motion &= ~wild
+    unexplained = int((motion & ~best.inliers).sum())
+    explained = int((motion & best.inliers).sum())
+    log_n = float(np.log(len(rel)))
+    price = (PARAMS[family] - PARAMS[best.family]) * (log_n - 1)
+    price += (DOFS[family] - DOFS[best.family]) * log_n * explained
+    return unexplained * TRUNCATION > price
 
 
 def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:
@@ -138,7 +157,18 @@ def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:
     position by the lever arm between them."""
     lever2 = float(np.mean(np.sum(rel[:, :3, 3] ** 2, axis=1)))
     position = np.sqrt(2 * noise.position**2 + 2 / 3 * noise.rotation**2 * lever2)
-    return Noise(position=float(position), rotation=float(np.sqrt(2) * noise.rotation))
+    rotation = float(np.sqrt(2) * noise.rotation)
+    return PairNoise(position=float(position), rotation=rotation, each=noise)
+
+
+@dataclass(frozen=True)
+class PairNoise(Noise):
+    """A pair's noise (the scalar bound :func:`pair_noise` gives, for sample consensus
+    and inlier tests) with the parts' own noise ``each``, from which least squares
+    weighs every observation by its full covariance (see
+    :func:`kineverse.estimation._refine.whitening`)."""
+
+    each: Noise | None = None
 
 
 def _invert(edge: Edge) -> Edge:

@@ -17,7 +17,17 @@ from ._pairs import moving
 from ._path import KNOTS, fit_path, path_poses
 from ._refine import refine
 
-__all__ = ["FAMILIES", "PARAMS", "TRUNCATION", "FamilyFit", "Noise", "chi2", "errors", "fit_family"]
+__all__ = [
+    "DOFS",
+    "FAMILIES",
+    "PARAMS",
+    "TRUNCATION",
+    "FamilyFit",
+    "Noise",
+    "chi2",
+    "errors",
+    "fit_family",
+]
 
 FAMILIES = ("fixed", "prismatic", "revolute", "screw", "planar", "path")
 """The joint families :func:`fit_family` knows."""
@@ -25,7 +35,7 @@ FAMILIES = ("fixed", "prismatic", "revolute", "screw", "planar", "path")
 # parameters for the BIC: the rest pose F (6) and the family's own (axis 2, origin line 2,
 # pitch 1, plane normal 2); each observation that moves also pays for its joint values
 PARAMS = {"fixed": 6, "prismatic": 8, "revolute": 10, "screw": 11, "planar": 8, "path": 6 * KNOTS}
-_DOFS = {"fixed": 0, "prismatic": 1, "revolute": 1, "screw": 1, "planar": 3, "path": 1}
+DOFS = {"fixed": 0, "prismatic": 1, "revolute": 1, "screw": 1, "planar": 3, "path": 1}
 _SAMPLES = 30
 
 
@@ -182,7 +192,7 @@ def fit_family(
         # does not explain it: noise alone does not buy a moving joint. The rest is the
         # joint value (among the inliers' quantiles) that explains the most; it becomes
         # q = 0: F ← M(q_rest) F (the path keeps s, which is absolute)
-        price = _DOFS[family] * log_n
+        price = DOFS[family] * log_n
         best = None
         for q_rest in _rest_candidates(q[sq < TRUNCATION]):
             pose = model(q_rest[None])[0]

@@ -23,7 +23,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from .. import math as km
 from ._consensus import TRUNCATION
-from ._refine import covariance, solve
+from ._refine import covariance, solve, whitening
 from ._se3 import rotvec_matrix
 from ._symbolic import observation_rows
 
@@ -122,14 +122,13 @@ class _Problem:
         self.x = np.zeros((self.n, 30))
         self.x[:, 6:18] = observation_rows(obs)
         self.x[:, 18:30] = np.r_[offset[:3, :3].reshape(-1), offset[:3, 3]]
-        p, r = 1.0 / noise.position, 1.0 / noise.rotation
-        self.scale = np.array([p, p, p, r, r, r])
+        self.whiten = whitening(obs, noise)
 
     def evaluate(self, controls: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         b, db = basis(q[:, 0])
         self.x[:, :6] = b @ controls
         out = _residual().batch(self.x)
-        r, jc = out["r"] * self.scale, out["J"] * self.scale[:, None]
+        r, jc = self.whiten(out["r"], out["J"])
         jx = (jc[:, :, None, :] * b[:, None, :, None]).reshape(self.n, 6, self.k)
         jq = jc @ (db @ controls)[:, :, None]
         return r, np.concatenate([jx, jq], axis=2)

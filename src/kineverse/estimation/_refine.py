@@ -23,7 +23,7 @@ from ._consensus import TRUNCATION
 from ._se3 import basis, reference, rotvec_matrix
 from ._symbolic import DOFS, PARAMS, constants, observation_rows, residual_function
 
-__all__ = ["Refined", "covariance", "refine", "solve"]
+__all__ = ["Refined", "covariance", "refine", "solve", "whitening"]
 
 _C2 = 16.0  # Cauchy scale c² of an observation's squared normalised error (6 dof: mean 6)
 
@@ -64,15 +64,14 @@ class _Problem:
         self.fn = residual_function(family)
         self.x = np.zeros((self.n, self.k + self.d + 25 + 12))
         self.x[:, self.k + self.d + 25 :] = observation_rows(obs)
-        p, r = 1.0 / noise.position, 1.0 / noise.rotation
-        self.scale = np.array([p, p, p, r, r, r])
+        self.whiten = whitening(obs, noise)
 
     def evaluate(self, state: tuple, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         k, d = self.k, self.d
         self.x[:, k : k + d] = q
         self.x[:, k + d : k + d + 25] = constants(self.family, *state)
         out = self.fn.batch(self.x)
-        return out["r"] * self.scale, out["J"] * self.scale[:, None]
+        return self.whiten(out["r"], out["J"])
 
     def step(self, state: tuple, dx: np.ndarray) -> tuple:
         axis, origin, pitch, offset = state
@@ -94,14 +93,43 @@ class _Problem:
         return new_axis, origin, pitch, offset
 
 
+def whitening(obs: np.ndarray, noise: Any) -> Any:
+    """A function (r, J) → (W r, W J) normalising residuals by their noise.
+
+    For the relative poses T = T_a⁻¹ T_b of two parts each observed with per-axis noise
+    (σ_p, σ_r) in its own frame (``noise.each``, see :func:`~._estimate.pair_noise`),
+    the residual (dp, dr) of observation i has the covariance
+    Σ = [[2σ_p² I + σ_r² [p]×[p]×ᵀ, −σ_r² [p]× R], [·ᵀ, 2σ_r² I]] (p, R: T's translation
+    and rotation): a's rotation noise moves b by the lever arm p and shows in dr too.
+    W = chol(Σ)⁻¹. Without ``each``, W = diag(1/σ_p, 1/σ_r) of the given noise."""
+    each = getattr(noise, "each", None)
+    if each is None:
+        p, r = 1.0 / noise.position, 1.0 / noise.rotation
+        scale = np.array([p, p, p, r, r, r])
+        return lambda res, jac: (res * scale, jac * scale[:, None])
+    n = len(obs)
+    t, rot = obs[:, :3, 3], obs[:, :3, :3]
+    skew = np.zeros((n, 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -t[:, 2], t[:, 1], -t[:, 0]
+    skew -= skew.transpose(0, 2, 1)
+    sp2, sr2 = each.position**2, each.rotation**2
+    cov = np.zeros((n, 6, 6))
+    cov[:, :3, :3] = 2 * sp2 * np.eye(3) + sr2 * skew @ skew.transpose(0, 2, 1)
+    cov[:, :3, 3:] = -sr2 * skew @ rot
+    cov[:, 3:, :3] = cov[:, :3, 3:].transpose(0, 2, 1)
+    cov[:, 3:, 3:] = 2 * sr2 * np.eye(3)
+    w = np.linalg.inv(np.linalg.cholesky(cov))
+    return lambda res, jac: ((w @ res[:, :, None])[:, :, 0], w @ jac)
+
+
 def _blocks(r: np.ndarray, jac: np.ndarray, w: np.ndarray, k: int):
     """The normal equations' blocks: A = Σ w JxᵀJx, per observation B = w JxᵀJq and
-    C = w JqᵀJq, gradients gx = Σ w Jxᵀr and gq = w Jqᵀr. (einsum, not BLAS: a
-    multi-threaded BLAS on a loaded machine spends 20× longer on these small products.)"""
+    C = w JqᵀJq, gradients gx = Σ w Jxᵀr and gq = w Jqᵀr. (Stacked small products,
+    not one BLAS call: a multi-threaded BLAS on a loaded machine spends 20× longer.)"""
     jx, jq = jac[:, :, :k], jac[:, :, k:]
     wjx = jx * w[:, None, None]
     wjq = jq * w[:, None, None]
-    a = np.einsum("nik,nil->kl", wjx, jx)
+    a = (wjx.transpose(0, 2, 1) @ jx).sum(axis=0)
     return (
         a,
         np.einsum("nik,nil->nkl", wjx, jq),
@@ -114,7 +142,7 @@ def _blocks(r: np.ndarray, jac: np.ndarray, w: np.ndarray, k: int):
 def _reduce(b: np.ndarray, c_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """B C⁻¹ per observation and Σ B C⁻¹ Bᵀ."""
     bc = np.einsum("nkd,nde->nke", b, c_inv)
-    return bc, np.einsum("nkd,nld->kl", bc, b)
+    return bc, (bc @ b.transpose(0, 2, 1)).sum(axis=0)
 
 
 def _cauchy(s: np.ndarray) -> float:
@@ -145,7 +173,7 @@ def solve(prob: Any, state: Any, q: np.ndarray, iterations: int = 25) -> tuple:
         s_t = np.einsum("ni,ni->n", r_t, r_t)
         cost_t = _cauchy(s_t)
         if cost_t < cost:
-            done = cost - cost_t < 1e-2 + 1e-7 * cost  # in χ²: steps far below 1σ
+            done = cost - cost_t < 1e-2 + 3e-5 * cost  # in χ²: steps well below 1σ
             state, q, r, jac, s, cost = trial, q_trial, r_t, jac_t, s_t, cost_t
             lam = max(lam / 3, 1e-9)
             if done:
@@ -166,7 +194,7 @@ def refine(
     pitch: float,
     offset: np.ndarray,
     q: np.ndarray,
-    iterations: int = 25,
+    iterations: int = 15,
 ) -> Refined:
     """Refine a sample-consensus start (``axis``, ``origin``, ``pitch``, ``offset`` = the
     pose at q = 0, joint values ``q``) of ``family`` on the (n, 4, 4) relative poses
