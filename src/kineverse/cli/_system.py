@@ -84,6 +84,7 @@ def run_sim(args: argparse.Namespace) -> int:
             timeout=args.timeout,
             damping=args.damping,
             part_mass=args.part_mass,
+            follow=not args.no_follow,
         ),
     )
     _stop_on_signal(node.stop)
@@ -92,6 +93,19 @@ def run_sim(args: argparse.Namespace) -> int:
         from ..sim import FrameRecorder
 
         recorder = FrameRecorder(node.sim, args.record, interval=args.record_interval)
+    told = 0
+
+    def on_tick(node: Any) -> None:
+        nonlocal told
+        for event in node.rebuilds[told:]:
+            what = ", ".join(f"{k} {' '.join(v)}" for k, v in event.items() if k in
+                             ("added", "removed", "added_dofs", "removed_dofs") and v)  # fmt: skip
+            print(f"kineverse: t = {event['stamp']:.2f} s, model version {event['version']}: "
+                  f"scene rebuilt ({what or 'changed'})", file=sys.stderr, flush=True)  # fmt: skip
+        told = len(node.rebuilds)
+        if recorder is not None:
+            recorder(node)
+
     print(
         f"kineverse: simulating {args.robot} with {', '.join(map(str, node.passive))} "
         f"(camera {node.camera}, α = {args.noise:g}); commands on "
@@ -102,7 +116,7 @@ def run_sim(args: argparse.Namespace) -> int:
     for o in node.openings:
         print(f"kineverse: will open {o.part} to {o.q:g} at t = {o.t:g} s", file=sys.stderr)
     try:
-        summary = node.run(args.duration, on_tick=recorder)
+        summary = node.run(args.duration, on_tick=on_tick)
     finally:
         if recorder is not None:
             summary_frames = recorder.close()
@@ -188,6 +202,9 @@ def _add_sim(commands: Any) -> None:
         help="start position of a DoF (repeatable)",
     )
     p.add_argument("--duration", type=float, default=None, help="sim seconds, then stop")
+    p.add_argument("--no-follow", action="store_true",
+                   help="keep the scene built at the start (default: objects uploaded, changed "
+                   "or removed on the server are rebuilt into the running scene)")  # fmt: skip
     p.add_argument("--record", default=None, metavar="DIR", help="render PNG frames into DIR")
     p.add_argument(
         "--record-interval",

@@ -14,6 +14,7 @@ _os.environ.setdefault("MUJOCO_GL", "egl")
 from ._disturb import Opening as Opening
 from ._disturb import parse_opening as parse_opening
 from ._disturb import random_openings as random_openings
+from ._meshes import MeshFiles as MeshFiles
 from ._messages import SimKeys as SimKeys
 from ._messages import command_message as command_message
 from ._messages import observation_message as observation_message
@@ -30,6 +31,7 @@ from ._render import FrameRecorder as FrameRecorder
 from ._render import Renderer as Renderer
 from ._types import BaseDrive as BaseDrive
 from ._types import MjcfScene as MjcfScene
+from ._types import SceneChange as SceneChange
 from ._types import SimJoint as SimJoint
 from ._types import SimulationError as SimulationError
 

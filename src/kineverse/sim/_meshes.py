@@ -8,7 +8,7 @@ import numpy as np
 from ..errors import GeometryError
 from ..kinematics import Mesh, load_mesh
 
-__all__ = ["MeshAssets"]
+__all__ = ["MeshAssets", "MeshFiles"]
 
 
 def _stl(vertices: np.ndarray, faces: np.ndarray) -> bytes:
@@ -22,13 +22,35 @@ def _stl(vertices: np.ndarray, faces: np.ndarray) -> bytes:
     return b"kineverse".ljust(80, b" ") + np.uint32(len(tri)).tobytes() + record.tobytes()
 
 
+class MeshFiles:
+    """Mesh files read once as binary STL (or the reason they cannot be), shared by every
+    scene built with it: a rebuilt scene reads no file again."""
+
+    def __init__(self) -> None:
+        self._stl: dict[str, bytes | GeometryError] = {}
+
+    def stl(self, filename: str) -> bytes:
+        """The file's triangles as binary STL; raises the cached :class:`GeometryError`."""
+        found = self._stl.get(filename)
+        if found is None:
+            try:
+                found = _stl(*load_mesh(filename))
+            except GeometryError as exc:
+                found = exc
+            self._stl[filename] = found
+        if isinstance(found, GeometryError):
+            raise found
+        return found
+
+
 class MeshAssets:
     """MuJoCo mesh assets by (file, scale): ``name(mesh)`` registers one and returns its
     asset name (None if the file cannot be read or is degenerate, with the reason kept in
     :attr:`skipped`); :attr:`assets` maps asset file names to STL bytes for
-    ``MjModel.from_xml_string(xml, assets)``."""
+    ``MjModel.from_xml_string(xml, assets)``. ``files`` caches the files' contents."""
 
-    def __init__(self) -> None:
+    def __init__(self, files: MeshFiles | None = None) -> None:
+        self.files = files or MeshFiles()
         self.assets: dict[str, bytes] = {}
         self.meshes: dict[str, tuple[str, tuple[float, ...]]] = {}
         self.skipped: dict[str, str] = {}
@@ -48,12 +70,12 @@ class MeshAssets:
     def _file(self, filename: str) -> str | None:
         if filename not in self._files:
             try:
-                vertices, faces = load_mesh(filename)
+                stl = self.files.stl(filename)
             except GeometryError as exc:
                 self.skipped[filename] = str(exc)
                 self._files[filename] = None
             else:
                 file = f"f{len(self.assets)}.stl"
-                self.assets[file] = _stl(vertices, faces)
+                self.assets[file] = stl
                 self._files[filename] = file
         return self._files[filename]

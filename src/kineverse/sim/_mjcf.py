@@ -5,54 +5,37 @@ meshes as assets and per-object collision masks (no contacts within one object).
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Sequence
-from typing import Any, Literal
+from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
-from .. import math as km
 from ..kinematics import (
     ArticulatedObject,
-    Box,
-    Capsule,
     ContinuousJoint,
-    Cylinder,
     DiffDriveJoint,
     FixedJoint,
-    Geometry,
     Joint,
-    Mesh,
     OmniBaseJoint,
     PrismaticJoint,
     RevoluteJoint,
     RigidBody,
-    Shape,
-    Sphere,
 )
 from ..model import Model, Path, PathLike, find_instances
-from ..network import poses_from_matrices
-from ._meshes import MeshAssets
+from ._meshes import MeshAssets, MeshFiles
+from ._mjcf_parts import (
+    base_drive,
+    base_joints,
+    fmt,
+    geom,
+    inertial,
+    numeric,
+    placement,
+    unsupported,
+)
 from ._types import BaseDrive, MjcfScene, SimJoint, SimulationError
 
 __all__ = ["articulated_objects", "build_mjcf"]
-
-_ALL = 0x7FFFFFFF
-
-
-def _fmt(values: Iterable[float]) -> str:
-    return " ".join(f"{float(v):.17g}" for v in values)
-
-
-def _placement(T: np.ndarray) -> dict[str, str]:
-    x, y, z, qx, qy, qz, qw = poses_from_matrices(np.asarray(T, dtype=float))[0]
-    return {"pos": _fmt((x, y, z)), "quat": _fmt((qw, qx, qy, qz))}
-
-
-def _numeric(value: Any) -> np.ndarray:
-    """A pose at the zero configuration (a frame outside the simulated objects may move)."""
-    if km.is_symbolic(value):
-        value = km.subs(value, {s: 0.0 for s in km.free_symbols(value)}).to_numpy()
-    return np.asarray(value, dtype=float).reshape(4, 4)
 
 
 class _Builder:
@@ -66,11 +49,12 @@ class _Builder:
         kv: float,
         timestep: float,
         fill_collisions: bool,
+        mesh_files: MeshFiles | None,
     ) -> None:
-        self.model = model
+        self.model = model  # of the object being added
         self.damping, self.frictionloss, self.part_mass = damping, frictionloss, part_mass
         self.kv, self.fill = kv, fill_collisions
-        self.meshes = MeshAssets()
+        self.meshes = MeshAssets(mesh_files)
         self.joints: dict[str, SimJoint] = {}
         self.bases: dict[str, BaseDrive] = {}
         self.mimics: dict[str, tuple[str, float, float]] = {}
@@ -125,7 +109,10 @@ class _Builder:
         self.equality = ET.SubElement(self.root, "equality")
 
     # -- objects -------------------------------------------------------------------------------
-    def add_object(self, path: Path, obj: ArticulatedObject, bit: int, robot: bool) -> None:
+    def add_object(
+        self, model: Model, path: Path, obj: ArticulatedObject, bit: int, robot: bool
+    ) -> None:
+        self.model = model
         children: dict[Path, list[Joint]] = {}
         incoming: Joint | None = None
         root = path / "links" / obj.root
@@ -134,9 +121,9 @@ class _Builder:
             if joint.child == root:
                 incoming = joint
         if incoming is None:
-            pose = _numeric(self.model.get(root).pose)
+            pose = numeric(self.model.get(root).pose)
         else:  # a base joint from a frame outside the object (world)
-            pose = _numeric(self.model.get(incoming.parent).pose) @ incoming.origin
+            pose = numeric(self.model.get(incoming.parent).pose) @ incoming.origin
         self._body(self.world, path, root, pose, incoming, children, bit, robot)
 
     def _body(
@@ -151,18 +138,20 @@ class _Builder:
         robot: bool,
     ) -> None:
         body = ET.SubElement(
-            parent_el, "body", {"name": str(link_path), **_placement(T_parent_body)}
+            parent_el, "body", {"name": str(link_path), **placement(T_parent_body)}
         )
         link = self.model.get(link_path)
         if joint is not None:
             self._joint(body, obj, joint, robot)
-        self._inertial(body, link, robot, movable=joint is not None)
+        inertial(body, link, robot=robot, movable=joint is not None, part_mass=self.part_mass)
         if isinstance(link, RigidBody):
             for k, shape in enumerate(link.visuals):
-                self._geom(body, f"{link_path}/visual/{k}", shape, visual=True, bit=bit)
+                name = f"{link_path}/visual/{k}"
+                geom(body, name, shape, self.meshes, visual=True, bit=bit)
             shapes = link.collisions or (link.visuals if self.fill else ())
             for k, shape in enumerate(shapes):
-                self._geom(body, f"{link_path}/collision/{k}", shape, visual=False, bit=bit)
+                name = f"{link_path}/collision/{k}"
+                geom(body, name, shape, self.meshes, visual=False, bit=bit)
         for child_joint in children.get(link_path, ()):
             self._body(
                 body, obj, child_joint.child, child_joint.origin, child_joint, children, bit, robot
@@ -172,12 +161,13 @@ class _Builder:
         if isinstance(joint, FixedJoint):
             return
         if isinstance(joint, (OmniBaseJoint, DiffDriveJoint)):
-            self._base(body, obj, joint)
+            for sim_joint in base_joints(body, obj, joint):
+                self.joints[sim_joint.name] = sim_joint
+            self.bases[joint.name] = base_drive(obj, joint)
             return
         if not isinstance(joint, (RevoluteJoint, PrismaticJoint)):
             raise SimulationError(
-                f"joint {joint.name}: a {type(joint).__name__} cannot be simulated (supported: "
-                "fixed, revolute, continuous, prismatic, mimic, omni and diff-drive bases)"
+                f"joint {joint.name}: a {type(joint).__name__} cannot be simulated"
             )
         kind: Literal["hinge", "slide"] = "slide" if isinstance(joint, PrismaticJoint) else "hinge"
         lim = joint.limits
@@ -187,9 +177,9 @@ class _Builder:
         if upper is not None and lim.soft_upper is not None:
             upper = min(upper, lim.soft_upper)
         limited = lower is not None and upper is not None and not isinstance(joint, ContinuousJoint)
-        attrs = {"name": joint.name, "type": kind, "axis": _fmt(joint.axis), "armature": "0.01"}
+        attrs = {"name": joint.name, "type": kind, "axis": fmt(joint.axis), "armature": "0.01"}
         if limited and lower is not None and upper is not None:
-            attrs |= {"limited": "true", "range": _fmt((lower, upper))}
+            attrs |= {"limited": "true", "range": fmt((lower, upper))}
         else:
             attrs["limited"] = "false"
             lower = upper = None
@@ -205,7 +195,7 @@ class _Builder:
         if joint.mimic is not None:
             m = joint.mimic
             self.mimics[joint.name] = (m.joint, m.multiplier, m.offset)
-            coefficients = _fmt((m.offset, m.multiplier, 0, 0, 0))
+            coefficients = fmt((m.offset, m.multiplier, 0, 0, 0))
             ET.SubElement(
                 self.equality,
                 "joint",
@@ -214,92 +204,12 @@ class _Builder:
         elif actuated:
             act = {"name": joint.name, "joint": joint.name, "kv": f"{self.kv:g}"}
             if lim.effort:
-                act |= {"forcelimited": "true", "forcerange": _fmt((-lim.effort, lim.effort))}
+                act |= {"forcelimited": "true", "forcerange": fmt((-lim.effort, lim.effort))}
             ET.SubElement(self.actuators, "velocity", act)
-
-    def _base(self, body: ET.Element, obj: Path, joint: OmniBaseJoint | DiffDriveJoint) -> None:
-        """x, y, θ as slide, slide, hinge joints, set kinematically by the simulation."""
-        x, y, theta = (s.dof for s in joint.dofs())
-        kinds: tuple[Literal["slide", "hinge"], ...] = ("slide", "slide", "hinge")
-        for dof, kind, axis in zip((x, y, theta), kinds, ("1 0 0", "0 1 0", "0 0 1"), strict=True):
-            attrs = {"name": dof, "type": kind, "axis": axis, "limited": "false", "armature": "1"}
-            ET.SubElement(body, "joint", attrs)
-            self.joints[dof] = SimJoint(dof, obj, kind, actuated=False)
-        if isinstance(joint, OmniBaseJoint):
-            self.bases[joint.name] = BaseDrive(
-                joint.name,
-                obj,
-                "omni",
-                (x, y, theta),
-                linear_speed=joint.linear_speed,
-                angular_speed=joint.angular_speed,
-            )
-        else:
-            self.bases[joint.name] = BaseDrive(
-                joint.name,
-                obj,
-                "diff-drive",
-                (x, y, theta),
-                wheel_radius=joint.wheel_radius,
-                wheel_separation=joint.wheel_separation,
-                wheel_speed=joint.wheel_speed,
-                wheels=joint.wheel_joints,
-            )
-
-    def _inertial(self, body: ET.Element, link: Any, robot: bool, movable: bool) -> None:
-        inertial = getattr(link, "inertial", None)
-        if inertial is not None and inertial.mass > 0:
-            ixx, ixy, ixz, iyy, iyz, izz = inertial.inertia
-            T = np.asarray(inertial.T_link_com, dtype=float)
-            R = T[:3, :3]  # MJCF takes a full inertia only in the body's axes
-            inertia = R @ np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]) @ R.T
-            ET.SubElement(
-                body,
-                "inertial",
-                mass=f"{inertial.mass:g}",
-                pos=_fmt(T[:3, 3]),
-                fullinertia=_fmt(inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]),
-            )
-            return
-        mass = 0.05 if robot else self.part_mass
-        if movable or not robot:
-            ET.SubElement(
-                body, "inertial", pos="0 0 0", mass=f"{mass:g}", diaginertia=_fmt([0.01 * mass] * 3)
-            )
-
-    def _geom(self, body: ET.Element, name: str, shape: Shape, *, visual: bool, bit: int) -> None:
-        attrs = self._shape(shape.geometry)
-        if attrs is None:
-            return
-        attrs |= {"name": name, **_placement(shape.T_link_shape)}
-        if visual:
-            attrs |= {"contype": "0", "conaffinity": "0", "group": "1", "rgba": ".7 .7 .72 1"}
-        else:
-            attrs |= {
-                "contype": str(1 << bit),
-                "conaffinity": str(_ALL & ~(1 << bit)),
-                "group": "3",
-                "rgba": ".9 .3 .3 .3",
-            }
-        ET.SubElement(body, "geom", attrs)
-
-    def _shape(self, g: Geometry) -> dict[str, str] | None:
-        if isinstance(g, Box):
-            return {"type": "box", "size": _fmt(np.asarray(g.size) / 2)}
-        if isinstance(g, Sphere):
-            return {"type": "sphere", "size": _fmt((g.radius,))}
-        if isinstance(g, Cylinder):
-            return {"type": "cylinder", "size": _fmt((g.radius, g.length / 2))}
-        if isinstance(g, Capsule):
-            return {"type": "capsule", "size": _fmt((g.radius, g.length / 2))}
-        if isinstance(g, Mesh):
-            name = self.meshes.name(g)
-            return None if name is None else {"type": "mesh", "mesh": name}
-        return None
 
     def xml(self) -> str:
         for name, (file, scale) in self.meshes.meshes.items():
-            ET.SubElement(self.asset, "mesh", name=name, file=file, scale=_fmt(scale))
+            ET.SubElement(self.asset, "mesh", name=name, file=file, scale=fmt(scale))
         ET.indent(self.root)
         return ET.tostring(self.root, encoding="unicode")
 
@@ -314,6 +224,9 @@ def build_mjcf(
     *,
     objects: Sequence[PathLike] | None = None,
     robots: Sequence[PathLike] = (),
+    local: Model | None = None,
+    skip_unsupported: bool = False,
+    mesh_files: MeshFiles | None = None,
     damping: float = 20.0,
     frictionloss: float = 0.5,
     part_mass: float = 2.0,
@@ -329,17 +242,33 @@ def build_mjcf(
     ``part_mass`` [kg]. Bodies without collision shapes collide with their visuals if
     ``fill_collisions`` (what the original's ``urdf_filler`` did for the kitchen). Geoms
     of one object never collide with each other (one contype bit per object).
+
+    ``local``: a second model whose objects are simulated too (and shadow ``model``'s
+    objects of the same path) — objects only the simulator knows, e.g. a cabinet whose
+    articulation the robot has to learn. With ``skip_unsupported`` an object with a joint
+    MuJoCo cannot stand for is left out (named in ``skipped_objects``) instead of raising.
+    ``mesh_files`` caches the mesh files between builds.
     """
-    found = articulated_objects(model)
+    found = {p: (model, o) for p, o in articulated_objects(model).items()}
+    if local is not None:
+        found |= {p: (local, o) for p, o in articulated_objects(local).items()}
     chosen = [Path(p) for p in objects] if objects is not None else list(found)
     robot_paths = tuple(Path(r) for r in robots)
     for p in (*chosen, *robot_paths):
         if p not in found:
             have = ", ".join(map(str, found))
             raise SimulationError(f"{p} is not an articulated object of the model (have: {have})")
+    chosen = [p for p in robot_paths if p not in chosen] + chosen
+    skipped: dict[str, str] = {}
+    for p in list(chosen):
+        why = unsupported(found[p][1])
+        if why is not None:
+            if not skip_unsupported or p in robot_paths:
+                raise SimulationError(why)
+            skipped[str(p)] = why
+            chosen.remove(p)
     if len(chosen) > 30:
         raise SimulationError(f"at most 30 objects can be simulated, got {len(chosen)}")
-    chosen = [p for p in robot_paths if p not in chosen] + chosen
     b = _Builder(
         model,
         damping=damping,
@@ -348,9 +277,11 @@ def build_mjcf(
         kv=kv,
         timestep=timestep,
         fill_collisions=fill_collisions,
+        mesh_files=mesh_files,
     )
     for bit, path in enumerate(chosen):
-        b.add_object(path, found[path], bit, robot=path in robot_paths)
+        owner, obj = found[path]
+        b.add_object(owner, path, obj, bit, robot=path in robot_paths)
     return MjcfScene(
         xml=b.xml(),
         assets=b.meshes.assets,
@@ -360,4 +291,5 @@ def build_mjcf(
         objects=tuple(chosen),
         mimics=b.mimics,
         skipped_meshes=b.meshes.skipped,
+        skipped_objects=skipped,
     )

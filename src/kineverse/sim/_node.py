@@ -12,13 +12,15 @@ from typing import Any
 
 import numpy as np
 
-from ..model import Path, PathLike
+from ..errors import KineverseError
+from ..model import Model, Path, PathLike
 from ..network import PROTOCOL_VERSION, OperationsClient
 from ._disturb import Opening, random_openings
 from ._messages import SimKeys, observation_message, read_command, state_message
+from ._mjcf import articulated_objects
 from ._observe import PoseObserver
 from ._physics import Simulation
-from ._types import SimulationError
+from ._types import MjcfScene, SimulationError
 
 __all__ = ["SimulatorNode"]
 
@@ -35,6 +37,14 @@ class SimulatorNode:
     ``…/observations``. Takes velocity commands from ``…/commands/<robot>``. Runs
     ``realtime_factor`` × real time (0: as fast as it can). ``timeout``: how long to
     wait for the robot's model (the mirror's queries get at least 10 s).
+
+    With ``follow`` the scene follows the served model: an object uploaded, removed or
+    changed while the node runs is rebuilt into the scene at the next joint-state period,
+    the rest keeping its state (:meth:`Simulation.adopt`); an object MuJoCo cannot
+    simulate is left out with a warning. Each rebuild is announced on ``…/sim/status``
+    (``"event": "rebuilt"``) and kept in :attr:`rebuilds`. ``local``: a model of objects
+    only the simulator knows (simulated, observed, never sent to the server; they shadow
+    served objects of the same path).
     """
 
     def __init__(
@@ -55,6 +65,8 @@ class SimulatorNode:
         opening_interval: float = 20.0,
         start: Mapping[str, float] | None = None,
         timeout: float = 10.0,
+        follow: bool = True,
+        local: Model | None = None,
         fov: float = np.radians(54.0),
         near: float = 0.4,
         far: float = 6.0,
@@ -67,14 +79,23 @@ class SimulatorNode:
         self.rate, self.observation_rate = float(rate), float(observation_rate)
         self.realtime_factor = float(realtime_factor)
         self.mirror = OperationsClient(session, world, timeout=max(timeout, 10.0))
+        self.local = local
+        self._objects = None if objects is None else [Path(o) for o in objects]
         try:
-            self._wait_for(self.robot, objects, timeout)
-            only = None if objects is None else [Path(o) for o in objects]
-            self.sim = Simulation(self.mirror.model, robots=[self.robot], objects=only, **options)
+            self._wait_for(self.robot, self._objects, timeout)
+            built_at = self.mirror.version
+            self.sim = Simulation(
+                self.mirror.model,
+                robots=[self.robot],
+                objects=self._objects,
+                local=local,
+                **options,
+            )
         except BaseException:
             self.mirror.close()
             raise
         self.passive = tuple(o for o in self.sim.scene.objects if o != self.robot)
+        self._camera_name = camera
         self.camera = self._camera(camera)
         self.observer = PoseObserver(fov=fov, near=near, far=far, alpha=alpha, seed=seed)
         if start:
@@ -97,9 +118,15 @@ class SimulatorNode:
         name = str(self.robot).rsplit("/", 1)[-1]
         self._commands = session.declare_subscriber(self.keys.commands(name), self._on_command)
         self._stop = threading.Event()
+        self.rebuilds: list[dict[str, Any]] = []
+        self._next_scene: tuple[MjcfScene, int] | None = None
+        self._watch = self.mirror.model.on_path("", self._on_model) if follow else None
+        if follow and self.mirror.version != built_at:  # changed while the scene was built
+            self._on_model(None)
 
-    def _wait_for(self, robot: Path, objects: Sequence[PathLike] | None, timeout: float) -> None:
-        wanted = [robot, *(Path(o) for o in objects or ())]
+    def _wait_for(self, robot: Path, objects: Sequence[Path] | None, timeout: float) -> None:
+        mine = articulated_objects(self.local) if self.local is not None else {}
+        wanted = [p for p in (robot, *(objects or ())) if p not in mine]
         deadline = time.monotonic() + timeout
         while not all(self.mirror.model.has(p) for p in wanted):
             if time.monotonic() > deadline:
@@ -121,6 +148,48 @@ class SimulatorNode:
             f"camera link {camera or ' or '.join(CAMERAS)} not found in {self.robot}: "
             "name one with --camera LINK"
         )
+
+    # -- following the model ------------------------------------------------------------------
+    def _on_model(self, _paths: Any) -> None:
+        """A model change (in the mirror's thread, the model consistent): build its scene;
+        the loop adopts it at its next period."""
+        objects = self._objects
+        if objects is not None:  # a named object removed from the server is left out
+            have = set(articulated_objects(self.mirror.model))
+            have |= set(articulated_objects(self.local)) if self.local is not None else set()
+            objects = [o for o in objects if o in have]
+        try:
+            scene = self.sim.build(self.mirror.model, objects=objects, skip_unsupported=True)
+        except KineverseError as exc:  # e.g. the robot was removed: keep the last scene
+            self._announce({"event": "rebuild failed", "reason": str(exc)})
+            warnings.warn(f"sim: keeping the current scene: {exc}", RuntimeWarning, stacklevel=1)
+            return
+        with self._lock:
+            self._next_scene = (scene, self.mirror.version)
+
+    def _adopt_pending(self) -> None:
+        with self._lock:
+            pending, self._next_scene = self._next_scene, None
+        if pending is None or pending[0].xml == self.sim.scene.xml:
+            return
+        scene, version = pending
+        change = self.sim.adopt(scene)
+        self.passive = tuple(o for o in scene.objects if o != self.robot)
+        self._published = [n for n in self.sim.robot_dofs() if n not in scene.mimics]
+        try:
+            self.camera = self._camera(self._camera_name)
+        except SimulationError as exc:
+            warnings.warn(f"sim: keeping camera {self.camera}: {exc}", RuntimeWarning, stacklevel=1)
+        for name, why in scene.skipped_objects.items():
+            warnings.warn(f"sim: not simulating {name}: {why}", RuntimeWarning, stacklevel=1)
+        event = {"event": "rebuilt", "stamp": change.time, "version": version,
+                 **{k: list(v) for k, v in change.__dict__.items() if k != "time"},
+                 "skipped": scene.skipped_objects}  # fmt: skip
+        self.rebuilds.append(event)
+        self._announce(event)
+
+    def _announce(self, event: dict[str, Any]) -> None:
+        self._status.put(json.dumps({"v": PROTOCOL_VERSION, **event}))
 
     # -- network -------------------------------------------------------------------------------
     def _on_command(self, sample: Any) -> None:
@@ -166,6 +235,7 @@ class SimulatorNode:
         wall0, sim0 = time.monotonic(), sim.time
         ticks = 0
         while not self._stop.is_set() and (duration is None or sim.time - sim0 < duration):
+            self._adopt_pending()
             with self._lock:
                 pending, self._pending = self._pending, {}
             if pending:
@@ -211,6 +281,8 @@ class SimulatorNode:
 
     def close(self) -> None:
         self._stop.set()
+        if self._watch is not None:
+            self._watch.remove()
         for thing in (self._states, self._truth, self._observations, self._status, self._commands):
             thing.undeclare()
         self.mirror.close()

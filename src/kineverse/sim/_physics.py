@@ -12,8 +12,9 @@ import numpy as np
 
 from ..model import Model, Path, PathLike
 from ._disturb import Opening, resolve_part
+from ._meshes import MeshFiles
 from ._mjcf import build_mjcf
-from ._types import BaseDrive, MjcfScene, SimJoint, SimulationError
+from ._types import BaseDrive, MjcfScene, SceneChange, SimJoint, SimulationError
 
 __all__ = ["Simulation"]
 
@@ -33,7 +34,9 @@ class Simulation:
     ``command_timeout`` s of sim time every robot velocity goes to zero. Each velocity
     actuator's gain is its joint's inertia at the start over ``response_time`` [s], so
     every joint follows its command with that time constant (within its effort limit).
-    Extra keywords go to :func:`build_mjcf`.
+    Extra keywords go to :func:`build_mjcf`. When the model changes, :meth:`build` and
+    :meth:`adopt` (or :meth:`rebuild`) switch to its new scene, keeping the state of what
+    persists.
     """
 
     def __init__(
@@ -46,13 +49,33 @@ class Simulation:
         response_time: float = 0.02,
         **options: Any,
     ) -> None:
-        self.scene: MjcfScene = build_mjcf(model, objects=objects, robots=robots, **options)
-        self.mj = mujoco.MjModel.from_xml_string(self.scene.xml, self.scene.assets)
-        self.data = mujoco.MjData(self.mj)
         self.command_timeout = float(command_timeout)
-        self.joints: dict[str, SimJoint] = self.scene.joints
-        self.bases: dict[str, BaseDrive] = self.scene.bases
-        self.robots = self.scene.robots
+        self.response_time = float(response_time)
+        self._robots, self._objects = tuple(robots), objects
+        self._options = {"mesh_files": MeshFiles(), **options}
+        self._velocity: dict[str, float] = {}
+        self._last_command = -np.inf
+        self._base_pose: dict[str, np.ndarray] = {}
+        self._openings: list[Opening] = []
+        self._active: list[tuple[Opening, float, float]] = []  # opening, start q, start t
+        self.commands_received = 0
+        self._warned: set[str] = set()
+        self._install(self.build(model))
+        mujoco.mj_forward(self.mj, self.data)
+
+    def build(self, model: Model, **overrides: Any) -> MjcfScene:
+        """The scene of ``model`` with this simulation's robots, objects and options
+        (``overrides`` replace options); touches no state of the running simulation."""
+        options = {"objects": self._objects, "robots": self._robots, **self._options}
+        return build_mjcf(model, **(options | overrides))
+
+    def _install(self, scene: MjcfScene) -> None:
+        self.scene = scene
+        self.mj = mujoco.MjModel.from_xml_string(scene.xml, scene.assets)
+        self.data = mujoco.MjData(self.mj)
+        self.joints: dict[str, SimJoint] = scene.joints
+        self.bases: dict[str, BaseDrive] = scene.bases
+        self.robots = scene.robots
         self._qadr = {n: int(self.mj.joint(n).qposadr[0]) for n in self.joints}
         self._vadr = {n: int(self.mj.joint(n).dofadr[0]) for n in self.joints}
         self._actuator = {
@@ -60,19 +83,43 @@ class Simulation:
         }
         mujoco.mj_setConst(self.mj, self.data)
         for dof, act in self._actuator.items():  # kv = M_jj / τ: same response everywhere
-            kv = float(self.mj.dof_M0[self._vadr[dof]]) / response_time
+            kv = float(self.mj.dof_M0[self._vadr[dof]]) / self.response_time
             self.mj.actuator_gainprm[act, 0] = kv
             self.mj.actuator_biasprm[act, 2] = -kv
         self._base_inputs = {i: b for b in self.bases.values() for i in b.inputs}
-        self._velocity: dict[str, float] = {}
-        self._last_command = -np.inf
-        self._base_pose = {b.joint: np.zeros(3) for b in self.bases.values()}
-        self._base_velocity = {b.joint: np.zeros(3) for b in self.bases.values()}
-        self._openings: list[Opening] = []
-        self._active: list[tuple[Opening, float, float]] = []  # opening, start q, start t
-        self.commands_received = 0
-        self._warned: set[str] = set()
+        self._base_pose = {b: self._base_pose.get(b, np.zeros(3)) for b in self.bases}
+        self._base_velocity = {b: np.zeros(3) for b in self.bases}
+
+    def adopt(self, scene: MjcfScene) -> SceneChange:
+        """Switch to a rebuilt ``scene`` (from :meth:`build`, e.g. after the model
+        changed), keeping the state of what persists: time, q and q̇ of every DoF of the
+        same name, the bases' poses, the robots' last commands, pending and running
+        openings. New DoF start at 0 and at rest; a DoF whose new limits exclude its q is
+        pushed back by its limit. Returns what changed."""
+        old_objects, old_joints = set(self.scene.objects), set(self.joints)
+        q, v, t = self.positions(), self.velocities(), self.time
+        self._install(scene)
+        self.data.time = t
+        for name in self.joints.keys() & q.keys():
+            self.data.qpos[self._qadr[name]] = q[name]
+            self.data.qvel[self._vadr[name]] = v[name]
+        keep = set(self._actuator) | set(self._base_inputs)
+        self._velocity = {d: x for d, x in self._velocity.items() if d in keep}
+        self._openings = [o for o in self._openings if o.part in self.joints]
+        self._active = [a for a in self._active if a[0].part in self.joints]
         mujoco.mj_forward(self.mj, self.data)
+        objects, joints = set(scene.objects), set(self.joints)
+        return SceneChange(
+            added=tuple(str(o) for o in scene.objects if o not in old_objects),
+            removed=tuple(sorted(str(o) for o in old_objects - objects)),
+            added_dofs=tuple(n for n in self.joints if n not in old_joints),
+            removed_dofs=tuple(sorted(old_joints - joints)),
+            time=t,
+        )
+
+    def rebuild(self, model: Model) -> SceneChange:
+        """:meth:`adopt` the scene of ``model`` now."""
+        return self.adopt(self.build(model))
 
     # -- what is simulated -----------------------------------------------------------------------
     @property

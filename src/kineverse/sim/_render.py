@@ -37,6 +37,7 @@ class Renderer:
         self.width, self.height = width, height
         self.reason = ""
         self._renderer: Any = None
+        self._mj = sim.mj
         try:
             self._renderer = mujoco.Renderer(sim.mj, height, width)
         except Exception as exc:  # no EGL/OSMesa: GL errors of several kinds
@@ -56,6 +57,12 @@ class Renderer:
         """An (height, width, 3) uint8 picture of the current state."""
         if self._renderer is None:
             return self._top_view()
+        if self.sim.mj is not self._mj:  # the scene was rebuilt: a renderer for the new one
+            import mujoco
+
+            self._renderer.close()
+            self._mj = self.sim.mj
+            self._renderer = mujoco.Renderer(self._mj, self.height, self.width)
         self._renderer.update_scene(self.sim.data, self.camera, self.options)
         return np.asarray(self._renderer.render())
 

@@ -10,7 +10,7 @@ from .. import math as km
 from ..errors import KineverseError
 from ..model import Path
 
-__all__ = ["BaseDrive", "MjcfScene", "SimJoint", "SimulationError"]
+__all__ = ["BaseDrive", "MjcfScene", "SceneChange", "SimJoint", "SimulationError"]
 
 
 class SimulationError(KineverseError):
@@ -74,3 +74,16 @@ class MjcfScene:
     objects: tuple[Path, ...]
     mimics: dict[str, tuple[str, float, float]] = field(default_factory=dict)
     skipped_meshes: dict[str, str] = field(default_factory=dict)
+    skipped_objects: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SceneChange:
+    """What a rebuilt scene changed at sim ``time``: objects and DoF ``added`` /
+    ``removed`` (DoF by name; an object whose joints changed keeps its name)."""
+
+    added: tuple[str, ...]
+    removed: tuple[str, ...]
+    added_dofs: tuple[str, ...]
+    removed_dofs: tuple[str, ...]
+    time: float
