@@ -25,7 +25,7 @@ def test_unknown_names_are_refused_with_the_valid_ones_listed():
         assets.path("nope")
     with pytest.raises(KineverseError, match="no shipped asset package"):
         assets.path("../kineverse")
-    with pytest.raises(KineverseError, match="there are: fetch, fetch_thesis, iai_kitchen"):
+    with pytest.raises(KineverseError, match="there are: cabinet, fetch, fetch_thesis, iai_"):
         assets.urdf("pr3")  # pr2 is known: example-robot-data's (tests/test_kitchen.py)
 
 
@@ -36,7 +36,9 @@ def test_package_uris_of_shipped_packages_resolve_without_ros_package_path(monke
     assert PackageResolver().resolve("package://_private/x") is None
 
 
-@pytest.mark.parametrize("name", ["iai_kitchen", "fetch", "fetch_thesis", "testbot", "microwave"])
+@pytest.mark.parametrize(
+    "name", ["iai_kitchen", "fetch", "fetch_thesis", "testbot", "microwave", "cabinet"]
+)
 def test_every_shipped_model_loads_with_its_meshes(name):
     model = Model()
     obj = load_urdf(model, assets.urdf(name), prefix=name)

@@ -3,8 +3,8 @@ tidy-up behaviour, the scenario they share) and the thesis' experiments. Nothing
 imports this package. See docs/kitchen.md.
 
 The scenario, the robots' setups, the open monitor and the idle controller need the motion
-layer only; the network nodes (``TidyBehaviour``, ``TrackerNode``, ``moving_links``) are
-imported on first use, since they need the ``sim`` extra (MuJoCo, Zenoh)."""
+layer only; the network nodes (``TidyBehaviour``, ``TrackerNode``, ``moving_links``,
+``LearnerNode``) are imported on first use, since they need the ``sim`` extra (MuJoCo, Zenoh)."""
 
 from importlib import import_module as _import_module
 from typing import TYPE_CHECKING as _TYPE_CHECKING
@@ -22,11 +22,17 @@ from ._scenario import scenario_model as scenario_model
 from ._scenario import upload_changes as upload_changes
 
 if _TYPE_CHECKING:
+    from ._learn import LearnerNode as LearnerNode
     from ._tidy import TidyBehaviour as TidyBehaviour
     from ._track import TrackerNode as TrackerNode
     from ._track import moving_links as moving_links
 
-_LAZY = {"TidyBehaviour": "._tidy", "TrackerNode": "._track", "moving_links": "._track"}
+_LAZY = {
+    "LearnerNode": "._learn",
+    "TidyBehaviour": "._tidy",
+    "TrackerNode": "._track",
+    "moving_links": "._track",
+}
 
 
 def __getattr__(name: str) -> _Any:

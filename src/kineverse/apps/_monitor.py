@@ -69,6 +69,14 @@ class OpenMonitor:
                 changed.append(dof)
         return changed
 
+    def add(self, dofs: Iterable[str]) -> None:
+        """Decide these DoF too (closed until they show open), e.g. of an object that
+        appeared after the start; DoF already known keep their state."""
+        for dof in dofs:
+            if dof not in self._state:
+                self._order.append(dof)
+                self._state[dof], self._since[dof] = False, None
+
     def is_open(self, dof: str) -> bool:
         return self._state[dof]
 

@@ -9,7 +9,8 @@ in ``ORIGIN.md``:
 * ``fetch_description`` — the Fetch robot (ZebraDevs/fetch_ros), **CC BY-NC-SA 4.0
   (non-commercial)**: ``robots/fetch.urdf`` with its meshes.
 * ``kineverse_experiment_world`` — the thesis' showcase URDFs and mechanism meshes (MIT).
-* ``kineverse`` — ``urdf/testbot.urdf`` and ``urdf/microwave.urdf`` (MIT).
+* ``kineverse`` — ``urdf/testbot.urdf`` and ``urdf/microwave.urdf`` (MIT), and
+  ``urdf/cabinet.urdf`` (this project's, MIT).
 
 ``urdf("pr2")`` is not shipped: it is example-robot-data's PR2, installed with the
 ``robots`` extra (a :class:`~kineverse.errors.MissingExtraError` names it otherwise).
@@ -38,6 +39,7 @@ _URDFS = {
     "fetch_thesis": "kineverse_experiment_world/urdf/fetch.urdf",
     "testbot": "kineverse/urdf/testbot.urdf",
     "microwave": "kineverse/urdf/microwave.urdf",
+    "cabinet": "kineverse/urdf/cabinet.urdf",
 }
 
 
@@ -60,7 +62,8 @@ _INSTALLED = {"pr2": ("robots", "example-robot-data", "robots/pr2_description/ur
 
 def urdf(name: str) -> FilePath:
     """The URDF file of a shipped model — ``iai_kitchen``, ``fetch``, ``fetch_thesis``,
-    ``testbot``, ``microwave`` — or of an installed one: ``pr2`` (example-robot-data)."""
+    ``testbot``, ``microwave``, ``cabinet`` — or of an installed one: ``pr2``
+    (example-robot-data)."""
     if name in _INSTALLED:
         extra, package, file = _INSTALLED[name]
         share = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / package

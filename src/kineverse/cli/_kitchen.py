@@ -22,7 +22,7 @@ def run_demo_kitchen(args: argparse.Namespace) -> int:
 
         openings += random_openings(_pushable(KITCHEN), args.random_openings,
                                     seed=args.seed, interval=args.opening_interval)  # fmt: skip
-    if not openings:
+    if not openings and not args.unknown_object:
         openings = list(kitchen.DEFAULT_OPENINGS)
     openings = [
         o if "/" in o.part else Opening(f"iai_kitchen/joints/{_joint(o.part)}", o.q, o.t)
@@ -32,11 +32,28 @@ def run_demo_kitchen(args: argparse.Namespace) -> int:
         robot=args.robot, noise=args.noise, openings=openings, duration=args.duration,
         out=args.out, realtime_factor=args.realtime_factor, seed=args.seed,
         faults=[parse_fault(f) for f in args.fault or ()], progress=not args.no_progress,
-        record_interval=args.record_interval or None,
+        record_interval=args.record_interval or None, unknown=_unknown(args),
     )  # fmt: skip
     print(json.dumps({k: v for k, v in report.items() if k not in ("triggers",)}))
     print(f"wrote {report['figure']} and {args.out}/report.json", file=sys.stderr)
     return 0 if report["closed"] == report["opened"] and not report["false_triggers"] else 1
+
+
+def _unknown(args: argparse.Namespace) -> Any:
+    """The --unknown-object (None without one)."""
+    if not args.unknown_object:
+        return None
+    from ..demos._kitchen_unknown import DEFAULT_POSE, unknown_object
+    from ..errors import KineverseError
+
+    try:
+        pose = tuple(float(v) for v in args.unknown_pose.split(",")) if args.unknown_pose else ()
+    except ValueError:
+        pose = ()
+    if args.unknown_pose and len(pose) != 3:
+        raise KineverseError(f"--unknown-pose {args.unknown_pose!r} is not X,Y,YAW")
+    return unknown_object(args.unknown_object, pose=pose or DEFAULT_POSE,  # type: ignore[arg-type]
+                          at=args.unknown_open_at)  # fmt: skip
 
 
 def _joint(name: str) -> str:
@@ -110,6 +127,17 @@ def add_demo(demos: Any) -> None:
                    help="SIGKILL server|tracker|tidy at sim time T, restart 2 s later")  # fmt: skip
     p.add_argument("--record-interval", type=float, default=0.5,
                    help="sim s between rendered frames; 0: none (default: 0.5)")  # fmt: skip
+    p.add_argument("--unknown-object", default=None, metavar="URDF",
+                   help="an object the robot has no model of, in the simulator only: its "
+                   "first prismatic (else revolute) joint is opened to 70 %% at "
+                   "--unknown-open-at, `kineverse learn` estimates its articulation from "
+                   "the observations and uploads it, the behaviour closes it (e.g. "
+                   "src/kineverse/assets/kineverse/urdf/cabinet.urdf)")  # fmt: skip
+    p.add_argument("--unknown-pose", default=None, metavar="X,Y,YAW",
+                   help="where it stands [m, rad] (default: 1.65,2.95,3.1416, beside the "
+                   "oven, facing the robot)")  # fmt: skip
+    p.add_argument("--unknown-open-at", type=float, default=1.0, metavar="T",
+                   help="sim time of its opening [s] (default: 1)")  # fmt: skip
     p.add_argument("--out", default="kitchen", help="output directory (default: %(default)s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run_demo_kitchen)

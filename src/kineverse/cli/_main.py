@@ -14,6 +14,7 @@ from ..errors import KineverseError
 from ._avoidance import add_demo as add_avoidance_demo
 from ._estimate import add_commands as add_estimate_commands
 from ._estimation_demo import add_demo as add_estimation_demo
+from ._learn import add_commands as add_learn_commands
 from ._network import add_commands as add_network_commands
 from ._pushing import add_demo as add_pushing_demo
 from ._ros2 import add_commands as add_ros2_commands
@@ -155,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tool_commands(commands)
     add_view_commands(commands)
     add_system_commands(commands, demos)
+    add_learn_commands(commands)
     add_tracker_demo(demos)
     add_ros2_commands(commands)
     add_estimate_commands(commands)

@@ -61,9 +61,10 @@ def _stop_on_signal(stop: Any) -> None:
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    from ..sim import SimulatorNode, parse_opening
+    from ..sim import SimulatorNode, local_model, parse_local_object, parse_opening
 
     openings = [parse_opening(o) for o in args.open or ()]
+    local = [parse_local_object(o) for o in args.local_object or ()]
     session, node = _node(
         args,
         lambda session: SimulatorNode(
@@ -85,6 +86,7 @@ def run_sim(args: argparse.Namespace) -> int:
             damping=args.damping,
             part_mass=args.part_mass,
             follow=not args.no_follow,
+            local=local_model(local) if local else None,
         ),
     )
     _stop_on_signal(node.stop)
@@ -202,6 +204,11 @@ def _add_sim(commands: Any) -> None:
         help="start position of a DoF (repeatable)",
     )
     p.add_argument("--duration", type=float, default=None, help="sim seconds, then stop")
+    p.add_argument("--local-object", action="append", default=None,
+                   metavar="FILE[=PREFIX][@X,Y,YAW]",
+                   help="simulate (and observe) a URDF object the server does not know, its "
+                   "root fixed at X, Y [m], YAW [rad] (default 0,0,0; PREFIX: the file's "
+                   "stem); repeatable")  # fmt: skip
     p.add_argument("--no-follow", action="store_true",
                    help="keep the scene built at the start (default: objects uploaded, changed "
                    "or removed on the server are rebuilt into the running scene)")  # fmt: skip
@@ -282,7 +289,7 @@ def run_tidy(args: argparse.Namespace) -> int:
         return TidyBehaviour(session, args.world, setup, object=args.object, monitor=monitor,
                              push_timeout=args.push_timeout, push_past=args.push_past,
                              timeout=args.timeout,
-                             prepare=args.prepare)  # fmt: skip
+                             prepare=args.prepare, watch=args.watch_object or ())  # fmt: skip
 
     session, node = _node(args, build)
     what = (
@@ -336,6 +343,10 @@ def _add_tidy(commands: Any) -> None:
     p.add_argument("--prepare", action="store_true",
                    help="build every DoF's pushing controller before starting (default: at "
                    "a DoF's first trigger)")  # fmt: skip
+    p.add_argument("--watch-object", action="append", default=None, metavar="NAME",
+                   help="an object that may appear on the server later (e.g. one "
+                   "`kineverse learn` uploads): keep its parts closed too once it does "
+                   "(repeatable)")  # fmt: skip
     _connection(p)
     p.set_defaults(run=run_tidy, timeout=10.0)
 

@@ -18,6 +18,7 @@ from ..errors import KineverseError
 from ..sim import Opening
 from ._kitchen_report import animate, metrics, plot
 from ._kitchen_run import Fault, Processes, Recording, free_endpoint
+from ._kitchen_unknown import UnknownObject, plot_unknown
 
 __all__ = ["DEFAULT_OPENINGS", "main", "run"]
 
@@ -52,10 +53,17 @@ def run(
     startup_timeout: float = 600.0,
     track_options: Sequence[str] = (),
     tidy_options: Sequence[str] = (),
+    unknown: UnknownObject | None = None,
 ) -> dict[str, Any]:
     """Run the scenario; returns the report (also written to ``out/report.json``).
     ``track_options`` / ``tidy_options`` are extra command-line options of the tracker and
-    the behaviour (e.g. ``("--method", "thesis")``)."""
+    the behaviour (e.g. ``("--method", "thesis")``). ``unknown``: an object only the
+    simulator knows (:func:`~kineverse.demos._kitchen_unknown.unknown_object`), learned
+    by ``kineverse learn`` while the scenario runs; the report's ``unknown_object`` says
+    when its model appeared and when its part was closed."""
+    if unknown is not None:
+        openings = [*openings, unknown.opening]
+        tidy_options = [*tidy_options, "--watch-object", unknown.prefix]
     setup = robot_setup(robot)
     out = FilePath(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -77,11 +85,15 @@ def run(
         writer.submit(upload_changes(robot))
         writer.close()
         recording.listen(session, world, setup.prefix, KITCHEN)
+        started = [("tracker", "kineverse: tracking"), ("tidy", "kineverse: keeping")]
+        if unknown is not None:
+            unknown.listen(session, world)
+            started += unknown.start(procs)
         procs.start("tracker", "track", "--object", KITCHEN, "--timeout", "60", *track_options)
         procs.start(
             "tidy", "tidy", "--robot", robot, "--object", KITCHEN, "--timeout", "60", *tidy_options
         )
-        for name, line in (("tracker", "kineverse: tracking"), ("tidy", "kineverse: keeping")):
+        for name, line in started:
             _wait_for_line(out / f"{name}.log", line, procs.running[name], startup_timeout)
         sim_args = ["sim", "--robot", setup.prefix, "--noise", str(noise), "--seed",
                     str(seed), "--duration", str(duration), "--realtime-factor",
@@ -90,6 +102,8 @@ def run(
             sim_args += ["--open", f"{o.part}={o.q}@{o.t}"]
         for name, q in setup.rest.items():
             sim_args += ["--start", f"{setup.prefix}/joints/{name}={q}"]
+        if unknown is not None:
+            sim_args += unknown.sim_args()
         if record_interval:
             sim_args += ["--record", str(out / "frames"), "--record-interval", str(record_interval)]
         sim = procs.start("sim", *sim_args, "--timeout", "60")
@@ -97,15 +111,21 @@ def run(
     finally:
         codes = procs.stop()
         recording.close()
+        if unknown is not None:
+            unknown.close()
         if session is not None:
             session.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     report = metrics(recording, openings)
+    if unknown is not None:
+        report["unknown_object"] = unknown.report(recording, report)
     summary = {k: v for k, v in report.items() if k != "error_series"}
     summary |= {"robot": robot, "alpha": noise, "duration_s": duration, "exit_codes": codes,
                 "restarts": procs.restarts, "faults": [f.__dict__ for f in faults]}  # fmt: skip
     plot(recording, openings, report, out / "kitchen.png")
+    if unknown is not None:
+        plot_unknown(unknown, recording, report["unknown_object"], out / "unknown.png")
     frames = sorted((out / "frames").glob("frame_*.png"))
     gif = animate(frames, out / "kitchen.gif")
     summary |= {"figure": str(out / "kitchen.png"), "frames": len(frames),
