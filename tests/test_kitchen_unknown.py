@@ -54,3 +54,16 @@ def test_kineverse_learn_has_help(capsys):
     with pytest.raises(SystemExit):
         main(["learn", "--help"])
     assert "--shapes" in capsys.readouterr().out
+
+
+def test_the_monitor_takes_the_dof_of_an_object_that_appears_later():
+    from kineverse.apps import OpenMonitor
+
+    monitor = OpenMonitor(["a"], hold=0.0)
+    monitor.update(0.0, {"a": 0.3})
+    monitor.update(0.1, {"a": 0.3})
+    monitor.add(["a", "cabinet/joints/drawer"])  # a known DoF keeps its state
+    assert monitor.open() == ["a"] and not monitor.is_open("cabinet/joints/drawer")
+    monitor.update(0.2, {"cabinet/joints/drawer": 0.2})
+    monitor.update(0.3, {"cabinet/joints/drawer": 0.2})
+    assert monitor.open() == ["a", "cabinet/joints/drawer"]
