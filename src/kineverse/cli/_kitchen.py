@@ -132,7 +132,8 @@ def add_demo(demos: Any) -> None:
                    "first prismatic (else revolute) joint is opened to 70 %% at "
                    "--unknown-open-at, `kineverse learn` estimates its articulation from "
                    "the observations and uploads it, the behaviour closes it (e.g. "
-                   "src/kineverse/assets/kineverse/urdf/cabinet.urdf)")  # fmt: skip
+                   "src/kineverse/assets/kineverse/urdf/cabinet.urdf; allow --duration 90: the "
+                   "push starts when the gaze sweep brings it into view again, ~18 s)")  # fmt: skip
     p.add_argument("--unknown-pose", default=None, metavar="X,Y,YAW",
                    help="where it stands [m, rad] (default: 1.65,2.95,3.1416, beside the "
                    "oven, facing the robot)")  # fmt: skip
