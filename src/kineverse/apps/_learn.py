@@ -22,6 +22,9 @@ from ._learn_model import LearnedModel, learned_changes, part_shapes
 __all__ = ["LearnerNode"]
 
 _MAX_ROWS = 4000  # observations kept per object (older ones thinned out beyond it)
+#: the families tried by default: the ones with one joint value that the simulator, the
+#: tracker and the pushing controller handle like a URDF's joints
+ONE_DOF = ("fixed", "prismatic", "revolute", "screw")
 
 
 class LearnerNode:
@@ -30,16 +33,18 @@ class LearnerNode:
 
     Every ``interval`` s of sim time (and when its observations stop, e.g. it left the
     camera's view) an object whose parts were seen together at least
-    ``min_observations`` times is estimated (:func:`kineverse.estimation.estimate_articulation`,
-    ``families``; the root is the part that moved least in the world). The model is
-    accepted when a joint has moved by ``min_motion`` m (prismatic) or ``min_rotation``
-    rad (revolute, screw) and has been at rest for ``rest`` s; it is uploaded through the
-    operations client under the object's own path (links named as observed), its root
-    fixed where it was seen. A learned joint's zero is where its part rested when first
-    seen, positive towards where it moved (closed at q = 0, as the tidy-up behaviour
-    assumes); its limits are the observed range. ``shapes``: a URDF whose links' shapes
-    (not its joints) the learned links get, as a perception system segmenting the parts
-    would give them; without it the links have no geometry. Events (``learned``,
+    ``min_observations`` times is estimated
+    (:func:`kineverse.estimation.estimate_articulation` with ``families``, default
+    :data:`ONE_DOF`, on the observations around the motion; the root is the part that
+    moved least in the world). The model is accepted when a part has moved and every
+    part has rested for ``rest`` s, and a joint moved by ``min_motion`` m (prismatic) or
+    ``min_rotation`` rad (revolute, screw); it is uploaded through the operations client
+    under the object's own path (links named as observed), its root fixed where it was
+    seen. A learned joint's zero is where its part rested when first seen, positive
+    towards where it moved (closed at q = 0, as the tidy-up behaviour assumes); its
+    limits are the observed range. ``shapes``: a URDF whose links' shapes (not its
+    joints) the learned links get, as a perception system segmenting the parts would
+    give them; without it the links have no geometry. Events (``learned``,
     ``rejected``) go to ``…/learn/status``, :attr:`events` and ``report``.
     """
 
@@ -59,15 +64,13 @@ class LearnerNode:
         timeout: float = 10.0,
         report: Callable[[dict[str, Any]], Any] | None = None,
     ) -> None:
-        from ..estimation import FAMILIES
-
         self.keys = SimKeys(world)
         self.objects = None if objects is None else {str(Path(o)) for o in objects}
         self.shapes = part_shapes(shapes) if shapes else {}
         self.settings = LearnedModel(
             min_observations=min_observations, min_motion=min_motion,
             min_rotation=min_rotation, rest=rest,
-            families=tuple(families or FAMILIES),
+            families=tuple(families or ONE_DOF),
         )  # fmt: skip
         self.interval = float(interval)
         self.report = report
