@@ -26,7 +26,6 @@ from ..kinematics import (
     Sphere,
 )
 from ..model import Path
-from ..network import poses_from_matrices
 from ._meshes import MeshAssets
 from ._types import BaseDrive, SimJoint
 
@@ -50,7 +49,7 @@ def fmt(values: Iterable[float]) -> str:
 
 
 def placement(T: np.ndarray) -> dict[str, str]:
-    x, y, z, qx, qy, qz, qw = poses_from_matrices(np.asarray(T, dtype=float))[0]
+    x, y, z, qx, qy, qz, qw = km.poses_from_matrices(np.asarray(T, dtype=float))[0]
     return {"pos": fmt((x, y, z)), "quat": fmt((qw, qx, qy, qz))}
 
 
