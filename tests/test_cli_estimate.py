@@ -15,9 +15,8 @@ from kineverse.estimation import read_observations, write_observations
 from kineverse.kinematics import ForwardKinematics, load_urdf
 from kineverse.model import Model
 from kineverse.network import ModelClient, open_session
+from test_cli_upload import server  # noqa: F401  (a real `kineverse serve` on 127.0.0.1)
 from test_estimation import scene
-from test_network import free_endpoint
-from test_network_processes import serve, stop
 
 
 @pytest.fixture(scope="module")
@@ -141,26 +140,16 @@ def test_an_mcap_recording_of_the_microwave_gives_its_joints(tmp_path, capsys):
     assert "cannot read the recording" in capsys.readouterr().err
 
 
-@pytest.fixture
-def server():
-    endpoint = free_endpoint()
-    proc = serve(endpoint, "est")
-    try:
-        assert "serving" in proc.stdout.readline()
-        yield ["--world", "est", "--connect", endpoint, "--timeout", "20"], endpoint
-    finally:
-        stop(proc)
-
-
-def test_upload_sends_the_learned_model_to_a_real_server(server, cabinet_file, capsys):
+def test_upload_sends_the_learned_model_to_a_real_server(server, cabinet_file, capsys):  # noqa: F811
     flags, endpoint = server
+    world = flags[1]
     path, _ = cabinet_file
     argv = ["estimate", str(path), "--root", "base", "--upload", "--parent", "world", *flags]
     assert main([*argv, "--prefix", "cab"]) == 0
     assert "uploaded" in capsys.readouterr().err
     session = open_session(connect=[endpoint])
     try:
-        client = ModelClient(session, "est", timeout=20)
+        client = ModelClient(session, world, timeout=20)
         try:
             assert client.has("cab/joints/lid") and client.has("world")
             assert {"cab/links/drawer", "cab/links/lid"} <= {str(p) for p in client.paths("cab")}
