@@ -29,7 +29,7 @@ from kineverse.demos.kitchen import run
 from kineverse.sim import Opening
 
 KEYS = ("robot", "alpha", "opened", "closed", "false_triggers", "time_to_close_s",
-        "command_rate_hz", "solve_ms", "tracking_error")  # fmt: skip
+        "command_rate_hz", "solve_ms", "tracking_error", "sim_reset")  # fmt: skip
 
 #: six parts the robot can push closed from the floor in front of the sink and the oven
 PARTS = (

@@ -78,6 +78,9 @@ def metrics(rec: Recording, openings: Sequence[Opening]) -> dict[str, Any]:
             "p99": round(float(np.percentile(solve, 99)), 3),
         },
         "tracking_error": {"mean": round(float(err.mean()), 4), "max": round(max(worst), 4)},
+        # MuJoCo resets an unstable simulation (time and every joint back to 0): the
+        # figures after that are not of the scenario
+        "sim_reset": bool(len(stamps) > 1 and np.any(np.diff(stamps) < 0)),
         "parts": parts,
         "tidy": {k: v for k, v in rec.tidy.items() if k not in ("v", "target")},
         "triggers": triggers,
