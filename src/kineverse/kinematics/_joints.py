@@ -12,13 +12,15 @@ The DoF symbols of a one-DoF joint are ``Position(<joint path>)``; multi-DoF joi
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .. import math as km
 from ..errors import KineverseError
+from ..math._axis import axis_factors, axis_transforms
 from ..model import DEFAULT_REGISTRY, PATH_METADATA, Constraint, Path
 
 __all__ = [
@@ -33,6 +35,7 @@ __all__ = [
     "PrismaticJoint",
     "RevoluteJoint",
     "ScrewJoint",
+    "prepare_transforms",
 ]
 
 
@@ -98,8 +101,17 @@ class Joint:
 
     # -- derived -----------------------------------------------------------------------------
     def transform(self) -> Any:
-        """T_parent_child = origin · motion."""
-        return self.origin @ self.motion()
+        """T_parent_child = origin · motion (made once: a joint is immutable)."""
+        found = self.__dict__.get("_transform")
+        if found is None:
+            kind = _axis_motion(self)
+            if kind is None:
+                found = self.origin @ self.motion()
+            else:  # one expression from the numeric factors (see kineverse.math._axis)
+                factors = axis_factors(kind, self.origin, self.axis)  # type: ignore[attr-defined]
+                found = axis_transforms(kind, [factors], [self.position])[0]  # type: ignore[attr-defined]
+            object.__setattr__(self, "_transform", found)
+        return found
 
     def symbol(self, coordinate: str | None = None, order: int = 0) -> km.Symbol:
         """The symbol of this joint's DoF (or of one ``coordinate`` of a multi-DoF joint)."""
@@ -126,6 +138,8 @@ class _AxisJoint(Joint):
     limits: Limits = field(default_factory=Limits)
     mimic: Mimic | None = None
     has_position_limits = True
+    #: the motion about or along ``axis`` (see :func:`prepare_transforms`)
+    axis_motion: ClassVar[str | None] = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "axis", _unit(self.axis, f"joint {self.name}"))
@@ -161,6 +175,8 @@ class _AxisJoint(Joint):
 class RevoluteJoint(_AxisJoint):
     """Rotation by q about ``axis``."""
 
+    axis_motion = "rotation"
+
     def motion(self) -> Any:
         return km.axis_angle(self.axis, self.position)
 
@@ -175,6 +191,8 @@ class ContinuousJoint(RevoluteJoint):
 @dataclass(frozen=True, eq=False)
 class PrismaticJoint(_AxisJoint):
     """Translation by q along ``axis``."""
+
+    axis_motion = "translation"
 
     def motion(self) -> Any:
         q = self.position
@@ -254,6 +272,35 @@ class BallJoint(Joint):
         # the child's z axis in the joint frame is column 2; its z component is cos(angle)
         return {"cone": Constraint(float(np.cos(self.cone_limit)), 1.0, self.motion()[2, 2])}
 
+
+def _axis_motion(joint: Joint) -> str | None:
+    """"rotation" or "translation" if ``joint``'s transform is built from numeric factors:
+    a revolute or prismatic motion (not overridden) and a numeric origin."""
+    kind = getattr(type(joint), "axis_motion", None)
+    if kind is None or type(joint).motion is not _MOTIONS[kind]:
+        return None
+    origin = joint.origin
+    if not isinstance(origin, np.ndarray) or origin.shape != (4, 4) or origin.dtype != float:
+        return None
+    return kind
+
+
+def prepare_transforms(joints: Iterable[Joint]) -> None:
+    """Make the transforms of many joints at once (a URDF's): the same expressions as
+    :meth:`Joint.transform` makes one by one, in a few CasADi calls for all of them."""
+    groups: dict[str, list[Joint]] = {}
+    for joint in joints:
+        kind = _axis_motion(joint)
+        if kind is not None and "_transform" not in joint.__dict__:
+            groups.setdefault(kind, []).append(joint)
+    for kind, members in groups.items():
+        factors = [axis_factors(kind, j.origin, j.axis) for j in members]  # type: ignore[attr-defined]
+        angles = [j.position for j in members]  # type: ignore[attr-defined]
+        for joint, transform in zip(members, axis_transforms(kind, factors, angles), strict=True):
+            object.__setattr__(joint, "_transform", transform)
+
+
+_MOTIONS = {"rotation": RevoluteJoint.motion, "translation": PrismaticJoint.motion}
 
 for _cls in (
     Limits,

@@ -34,6 +34,7 @@ from ._joints import (
     PlanarJoint,
     PrismaticJoint,
     RevoluteJoint,
+    prepare_transforms,
 )
 from ._packages import PackageResolver
 from ._types import ArticulatedObject, Box, Cylinder, Inertial, Mesh, RigidBody, Shape, Sphere
@@ -445,6 +446,7 @@ def urdf_operations(robot: UrdfRobot, prefix: Path) -> list[Change]:
                 Create(_link(prefix, robot.root), robot.links[robot.root]),
             )
         )
+    joints = []
     for spec in robot.joints:
         child, joint_path = _link(prefix, spec.child), _joint_path(prefix, spec.name)
         changes.append(Append(f"create {child}", Create(child, robot.links[spec.child])))
@@ -453,9 +455,11 @@ def urdf_operations(robot: UrdfRobot, prefix: Path) -> list[Change]:
         except KineverseError as exc:  # the joint type's own validation
             where = f"joint {spec.name!r}"
             raise UrdfError(f"{where}: {exc}", element=where) from exc
+        joints.append(joint)
         changes.append(Append(f"create {joint_path}", Create(joint_path, joint)))
         parent = _link(prefix, spec.parent)
         changes.append(Append(f"connect {parent} {child}", Connect(joint_path, parent, child)))
+    prepare_transforms(joints)  # all transforms in a few CasADi calls (issue 17: 10k links)
     return changes
 
 

@@ -60,7 +60,15 @@ def free_symbols(e: ExprLike) -> frozenset[Symbol]:
         SymbolError: if the expression contains a CasADi symbol that is not a typed symbol.
     """
     e = as_expr(e)
-    return e._cached("free", lambda: frozenset(_typed(ca.symvar(e.value_sx))))
+    return e._cached("free", lambda: _free_symbols(e))
+
+
+def _free_symbols(e: Expr) -> frozenset[Symbol]:
+    if isinstance(e, Symbol):
+        return frozenset((e,))
+    if not e.nodes and e.sx.is_constant():  # a number: no walk of the graph (symvar)
+        return frozenset()
+    return frozenset(_typed(ca.symvar(e.value_sx)))
 
 
 def _columns(e: Expr, wrt: Sequence[ca.SX]) -> list[Expr]:

@@ -36,16 +36,22 @@ class Constraint:
     def __post_init__(self) -> None:
         for name in ("lower", "upper", "expr"):
             value = km.as_expr(getattr(self, name))
-            if not value.is_scalar:
+            if value.sx.numel() != 1:
                 raise ShapeError(f"constraint {name} must be a scalar, got {value.shape}")
             object.__setattr__(self, name, value)
 
     @property
     def symbols(self) -> frozenset[km.Symbol]:
         """The typed symbols of all three parts."""
-        return (
-            km.free_symbols(self.lower) | km.free_symbols(self.upper) | km.free_symbols(self.expr)
-        )
+        found = self.__dict__.get("_symbols")
+        if found is None:  # the parts are immutable: computed once (the index asks often)
+            found = (
+                km.free_symbols(self.lower)
+                | km.free_symbols(self.upper)
+                | km.free_symbols(self.expr)
+            )
+            object.__setattr__(self, "_symbols", found)
+        return found
 
     def __repr__(self) -> str:
         return f"Constraint({self.lower}, {self.upper}, {self.expr})"

@@ -252,15 +252,50 @@ T = TypeVar("T")
 
 
 def find_instances(value: Any, path: Path, cls: type[T]) -> Iterator[tuple[Path, T]]:
-    """Every instance of ``cls`` at or below ``path`` (not looking inside the instances)."""
+    """Every instance of ``cls`` at or below ``path`` (not looking inside the instances),
+    in pre-order (the order of :func:`children`)."""
+    found: list[tuple[Path, T]] = []
     if isinstance(value, cls):
-        yield path, value
-        return
-    if isinstance(value, _LEAVES):
-        return
-    for part, child in children(value):
-        # parts from children() are valid: build the path without validating it again
-        yield from find_instances(child, tuple.__new__(Path, (*path, part)), cls)
+        found.append((path, value))
+    else:
+        _collect(value, tuple(path), cls, found)
+    return iter(found)
 
 
-_LEAVES = (str, int, float, bool, type(None))
+_DICT, _SEQUENCE = "dict", "sequence"
+#: per type: _DICT, _SEQUENCE, the dataclass' field names, or None for a leaf
+_KINDS: dict[type, Any] = {}
+
+
+def _kind(kind: type) -> Any:
+    found = _KINDS.get(kind, _KINDS)
+    if found is _KINDS:
+        if issubclass(kind, dict):
+            found = _DICT
+        elif issubclass(kind, (list, tuple)):
+            found = _SEQUENCE
+        elif dataclasses.is_dataclass(kind):
+            found = tuple(f.name for f in dataclasses.fields(kind))
+        else:
+            found = None
+        _KINDS[kind] = found
+    return found
+
+
+def _collect(value: Any, parts: tuple[str, ...], cls: type, found: list) -> None:
+    """:func:`find_instances` below ``value`` (itself not an instance): one call per
+    container, leaves are skipped without a call (URDF loading walks ~60 values a link)."""
+    kind = _kind(type(value))
+    if kind is None:
+        return
+    if kind is _DICT:
+        members: Any = ((k, v) for k, v in value.items() if is_part(k))
+    elif kind is _SEQUENCE:
+        members = enumerate(value)
+    else:
+        members = ((name, getattr(value, name)) for name in kind)
+    for part, child in members:
+        if isinstance(child, cls):
+            found.append((tuple.__new__(Path, (*parts, str(part))), child))
+        elif _kind(type(child)) is not None:
+            _collect(child, (*parts, str(part)), cls, found)
