@@ -70,10 +70,30 @@ class Connect(Operation):
             )
         transform = joint.transform()
         return {
-            child_path: dataclasses.replace(
+            child_path: _placed(
                 child, parent=parent, T_parent_frame=transform, pose=parent_pose @ transform
             )
         }
+
+
+def _placed(frame: Frame, **fields: Any) -> Frame:
+    """``dataclasses.replace(frame, **fields)``, without its per-call field analysis for
+    the frame types that have no ``__post_init__`` (URDF loading places every link)."""
+    cls = type(frame)
+    if hasattr(cls, "__post_init__") or not hasattr(frame, "__dict__"):
+        return dataclasses.replace(frame, **fields)
+    names = _FIELDS.get(cls)
+    if names is None:
+        every = dataclasses.fields(cls)
+        names = _FIELDS[cls] = tuple(f.name for f in every) if all(f.init for f in every) else ()
+    if not names:
+        return dataclasses.replace(frame, **fields)
+    new = object.__new__(cls)
+    new.__dict__.update({n: fields[n] if n in fields else getattr(frame, n) for n in names})
+    return new
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
 
 
 def frames(model: Model, root: PathLike = "") -> dict[Path, Frame]:

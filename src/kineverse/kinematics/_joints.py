@@ -12,6 +12,7 @@ The DoF symbols of a one-DoF joint are ``Position(<joint path>)``; multi-DoF joi
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -63,6 +64,10 @@ class Mimic:
 
 
 def _unit(axis: Any, owner: str) -> tuple[float, float, float]:
+    if type(axis) is tuple and len(axis) == 3 and all(type(v) is float for v in axis):
+        n = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+        if n == 1.0:  # a URDF's axes arrive normalised
+            return axis  # type: ignore[return-value]
     a = np.asarray(axis, dtype=float).reshape(-1)
     n = float(np.linalg.norm(a)) if a.shape == (3,) else 0.0
     if not np.isfinite(n) or n < 1e-12:

@@ -231,6 +231,8 @@ def _unit_axis(axis: tuple[float, ...], where: str) -> tuple[float, ...]:
     big = max(abs(a) for a in axis)
     if big < 1e-12:
         raise UrdfError(f"{where} <axis xyz>: must not be zero", element=where)
+    if big == 1.0 and sum(a * a for a in axis) == 1.0:  # a unit axis (the usual case)
+        return tuple(float(a) for a in axis)
     scaled = np.asarray(axis) / big
     return tuple(float(a) for a in scaled / np.linalg.norm(scaled))
 
@@ -409,11 +411,13 @@ def _axis3(axis: tuple[float, ...]) -> tuple[float, float, float]:
     return (axis[0], axis[1], axis[2])
 
 
-def _joint(spec: _JointSpec, prefix: Path, specs: dict[str, _JointSpec]) -> Joint:
+def _joint(
+    spec: _JointSpec, prefix: Path, specs: dict[str, _JointSpec], links: dict[str, Path]
+) -> Joint:
     common: dict[str, Any] = {
         "name": str(_joint_path(prefix, spec.name)),
-        "parent": _link(prefix, spec.parent),
-        "child": _link(prefix, spec.child),
+        "parent": links[spec.parent],
+        "child": links[spec.child],
         "origin": spec.origin,
     }
     if spec.type == "fixed":
@@ -447,17 +451,18 @@ def urdf_operations(robot: UrdfRobot, prefix: Path) -> list[Change]:
             )
         )
     joints = []
+    links = {name: _link(prefix, name) for name in robot.links}
     for spec in robot.joints:
-        child, joint_path = _link(prefix, spec.child), _joint_path(prefix, spec.name)
+        child, joint_path = links[spec.child], _joint_path(prefix, spec.name)
         changes.append(Append(f"create {child}", Create(child, robot.links[spec.child])))
         try:
-            joint = _joint(spec, prefix, specs)
+            joint = _joint(spec, prefix, specs, links)
         except KineverseError as exc:  # the joint type's own validation
             where = f"joint {spec.name!r}"
             raise UrdfError(f"{where}: {exc}", element=where) from exc
         joints.append(joint)
         changes.append(Append(f"create {joint_path}", Create(joint_path, joint)))
-        parent = _link(prefix, spec.parent)
+        parent = links[spec.parent]
         changes.append(Append(f"connect {parent} {child}", Connect(joint_path, parent, child)))
     prepare_transforms(joints)  # all transforms in a few CasADi calls (issue 17: 10k links)
     return changes

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -19,6 +20,7 @@ __all__ = ["floats", "is_file", "number", "origin", "read_urdf_text", "xml_text"
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _DECLARATION = re.compile(r"""<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']""")
+_EYE = np.eye(4)
 _UTF8 = {"utf-8", "utf8", "us-ascii", "ascii"}  # ASCII is a subset of UTF-8
 
 
@@ -31,24 +33,29 @@ def floats(
             raise UrdfError(f"{where}: missing", element=where)
         return default
     parts = text.split()
-    if len(parts) == n and all(_NUMBER.fullmatch(p) for p in parts):
-        values = tuple(float(p) for p in parts)
-        if all(np.isfinite(values)):
+    if len(parts) == n and all(map(_NUMBER.fullmatch, parts)):
+        values = tuple(map(float, parts))
+        if all(map(math.isfinite, values)):
             return values
     raise UrdfError(f"{where}: {text[:80]!r} is not {n} finite number(s)", element=where)
 
 
 def number(el: ET.Element | None, attr: str, where: str) -> float | None:
     """The number in attribute ``attr`` of ``el``, None if there is none."""
-    if el is None or el.get(attr) is None:
+    text = None if el is None else el.get(attr)
+    if text is None:
         return None
-    return floats(el.get(attr), 1, f"{where} {attr}")[0]
+    if _NUMBER.fullmatch(text.strip()):
+        value = float(text)
+        if math.isfinite(value):
+            return value
+    return floats(text, 1, f"{where} {attr}")[0]  # raises, naming the element
 
 
 def origin(el: ET.Element | None, where: str) -> np.ndarray:
     """The transform of an ``<origin xyz rpy>`` element (identity if absent)."""
     if el is None:
-        return np.eye(4)
+        return _EYE.copy()
     xyz = floats(el.get("xyz"), 3, f"{where} <origin xyz>", (0.0, 0.0, 0.0))
     rpy = floats(el.get("rpy"), 3, f"{where} <origin rpy>", (0.0, 0.0, 0.0))
     return np.asarray(km.translation(*xyz) @ km.rpy(*rpy))

@@ -14,6 +14,7 @@ order.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Union
 
@@ -109,7 +110,18 @@ def as_expr(value: ExprLike) -> Expr:
     """Return ``value`` as an :class:`Expr` (an Expr is returned unchanged)."""
     if isinstance(value, Expr):
         return value
+    if type(value) is float and value == value:  # limits: few values, Exprs are immutable
+        key = (value, math.copysign(1.0, value))  # 0.0 and -0.0 differ
+        found = _CONSTANTS.get(key)
+        if found is None:
+            found = _make(ca.SX(value), None)
+            if len(_CONSTANTS) < 4096:
+                _CONSTANTS[key] = found
+        return found
     return _make(_to_sx(value), None)
+
+
+_CONSTANTS: dict[tuple[float, float], Expr] = {}
 
 
 def is_symbolic(value: Any) -> bool:

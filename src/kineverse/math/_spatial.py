@@ -11,6 +11,7 @@ expressions (returning Exprs: 4×4 matrices, (n, 1) columns) alike.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -61,7 +62,12 @@ _TINY = 1e-12
 
 def translation(x: Any = 0.0, y: Any = 0.0, z: Any = 0.0) -> Any:
     """T(x, y, z): a pure translation."""
+    if type(x) is float and type(y) is float and type(z) is float:  # URDF origins
+        return np.array([[1.0, 0.0, 0.0, x], [0.0, 1.0, 0.0, y], [0.0, 0.0, 1.0, z], _W])
     return matrix([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
+
+
+_W = [0.0, 0.0, 0.0, 1.0]
 
 
 def rotation_x(angle: Any) -> Any:
@@ -155,7 +161,27 @@ def rotation_vector(rx: Any, ry: Any, rz: Any) -> Any:
 
 def rpy(roll: Any, pitch: Any, yaw: Any) -> Any:
     """Rotation from roll, pitch, yaw in the URDF convention Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    if type(roll) is float and type(pitch) is float and type(yaw) is float:  # URDF origins
+        return _numeric_rpy(roll, pitch, yaw)
     return rotation_z(yaw) @ rotation_y(pitch) @ rotation_x(roll)
+
+
+def _numeric_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rz(yaw)·Ry(pitch)·Rx(roll) multiplied out (one array instead of three and two
+    products: URDF loading makes one per origin)."""
+    if roll == 0.0 and pitch == 0.0 and yaw == 0.0:
+        return np.eye(4)
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, 0.0],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, 0.0],
+            [-sp, cp * sr, cp * cr, 0.0],
+            _W,
+        ]
+    )
 
 
 def quaternion(x: Any, y: Any, z: Any, w: Any) -> Any:

@@ -9,6 +9,7 @@ and back without loss (:func:`dof_name`, :meth:`Symbol.path`).
 
 from __future__ import annotations
 
+import re
 import threading
 from collections.abc import Sequence
 from typing import ClassVar
@@ -33,6 +34,7 @@ __all__ = [
 #: Names of the symbol orders, index = order (0 = position ... 4 = snap).
 ORDER_NAMES: tuple[str, ...] = ("position", "velocity", "acceleration", "jerk", "snap")
 
+_SPACE = re.compile(r"\s")
 _lock = threading.Lock()
 _by_key: dict[tuple[str, int], Symbol] = {}
 _by_hash: dict[int, Symbol] = {}
@@ -45,7 +47,7 @@ def dof_name(path: str | Sequence[str]) -> str:
         SymbolError: for an empty path, empty parts, or parts containing ``/`` or whitespace.
     """
     parts = path.split("/") if isinstance(path, str) else [str(p) for p in path]
-    if not parts or any(not p or "/" in p or any(c.isspace() for c in p) for p in parts):
+    if not parts or not all(parts) or any("/" in p or _SPACE.search(p) for p in parts):
         raise SymbolError(
             f"invalid DoF path {path!r}: it needs one or more non-empty parts without '/' "
             "or whitespace, e.g. 'pr2/joints/torso_lift'"
@@ -69,6 +71,10 @@ class Symbol(Expr):
     def __new__(cls, dof: str | Sequence[str]) -> Symbol:
         if cls.ORDER < 0:
             raise SymbolError("use Position, Velocity, Acceleration, Jerk, Snap or Symbol.of")
+        if type(dof) is str:  # a known name was validated when its symbol was made
+            found = _by_key.get((dof, cls.ORDER))
+            if found is not None:
+                return found
         dof = dof_name(dof)
         key = (dof, cls.ORDER)
         found = _by_key.get(key)

@@ -13,7 +13,7 @@ _FORBIDDEN = set("/*$?#") | {" ", "\t", "\n", "\r"}
 
 def is_part(value: object) -> bool:
     """True if ``value`` can be one part of a path."""
-    return isinstance(value, str) and bool(value) and not any(c in _FORBIDDEN for c in value)
+    return isinstance(value, str) and bool(value) and _FORBIDDEN.isdisjoint(value)
 
 
 def escape_part(name: str) -> str:
@@ -21,6 +21,8 @@ def escape_part(name: str) -> str:
     ``%XX`` (``"iris/imu"`` → ``"iris%2Fimu"``); :func:`unescape_part` reverses it."""
     if not name:
         raise PathError("an empty name cannot be a path part", path=name)
+    if "%" not in name and _FORBIDDEN.isdisjoint(name):
+        return name
     return "".join(f"%{ord(c):02X}" if c in _FORBIDDEN or c == "%" else c for c in name)
 
 
@@ -65,6 +67,8 @@ class Path(tuple):
         return f"Path({str(self)!r})"
 
     def __truediv__(self, other: PathLike) -> Path:
+        if type(other) is str and is_part(other):
+            return tuple.__new__(Path, (*self, other))  # one part: the usual case
         return tuple.__new__(Path, (*self, *Path(other)))
 
     def __getnewargs__(self) -> tuple[tuple[str, ...]]:

@@ -54,25 +54,37 @@ def _index(part: str, size: int) -> int | None:
 
 
 def _member(container: Any, part: str) -> Any:
-    if isinstance(container, dict):
+    kind = _MEMBERS.get(type(container), _MEMBERS)
+    if kind is _MEMBERS:
+        kind = _member_kind(type(container))
+    if kind is _DICT:
         return container.get(part, MISSING)
-    if isinstance(container, (list, tuple)):
+    if kind is _SEQUENCE:
         index = _index(part, len(container))
         return MISSING if index is None else container[index]
-    if dataclasses.is_dataclass(container) and not isinstance(container, type):
-        if part in _field_names(type(container)):
-            return getattr(container, part)
+    if kind is not None and part in kind:
+        return getattr(container, part)
     return MISSING
 
 
-_FIELDS: dict[type, frozenset[str]] = {}
+_DICT, _SEQUENCE = "dict", "sequence"
+#: per type: _DICT, _SEQUENCE, the dataclass' field names in order, or None for a leaf
+_MEMBERS: dict[type, Any] = {}
 
 
-def _field_names(cls: type) -> frozenset[str]:
-    names = _FIELDS.get(cls)
-    if names is None:
-        names = _FIELDS[cls] = frozenset(f.name for f in dataclasses.fields(cls))
-    return names
+def _member_kind(kind: type) -> Any:
+    found = _MEMBERS.get(kind, _MEMBERS)
+    if found is _MEMBERS:
+        if issubclass(kind, dict):
+            found = _DICT
+        elif issubclass(kind, (list, tuple)):
+            found = _SEQUENCE
+        elif dataclasses.is_dataclass(kind):
+            found = tuple(f.name for f in dataclasses.fields(kind))
+        else:
+            found = None
+        _MEMBERS[kind] = found
+    return found
 
 
 def lookup(root: Any, path: Path, default: Any = MISSING) -> Any:
@@ -252,8 +264,8 @@ T = TypeVar("T")
 
 
 def find_instances(value: Any, path: Path, cls: type[T]) -> Iterator[tuple[Path, T]]:
-    """Every instance of ``cls`` at or below ``path`` (not looking inside the instances),
-    in pre-order (the order of :func:`children`)."""
+    """Every instance of ``cls`` at or below ``path`` (not looking inside the instances,
+    nor into stored :class:`Path` values), in pre-order (the order of :func:`children`)."""
     found: list[tuple[Path, T]] = []
     if isinstance(value, cls):
         found.append((path, value))
@@ -262,23 +274,14 @@ def find_instances(value: Any, path: Path, cls: type[T]) -> Iterator[tuple[Path,
     return iter(found)
 
 
-_DICT, _SEQUENCE = "dict", "sequence"
-#: per type: _DICT, _SEQUENCE, the dataclass' field names, or None for a leaf
+#: :func:`_member_kind`, except that stored Paths are leaves
 _KINDS: dict[type, Any] = {}
 
 
 def _kind(kind: type) -> Any:
     found = _KINDS.get(kind, _KINDS)
     if found is _KINDS:
-        if issubclass(kind, dict):
-            found = _DICT
-        elif issubclass(kind, (list, tuple)):
-            found = _SEQUENCE
-        elif dataclasses.is_dataclass(kind):
-            found = tuple(f.name for f in dataclasses.fields(kind))
-        else:
-            found = None
-        _KINDS[kind] = found
+        found = _KINDS[kind] = None if issubclass(kind, Path) else _member_kind(kind)
     return found
 
 
@@ -288,14 +291,25 @@ def _collect(value: Any, parts: tuple[str, ...], cls: type, found: list) -> None
     kind = _kind(type(value))
     if kind is None:
         return
+    kinds = _KINDS
     if kind is _DICT:
-        members: Any = ((k, v) for k, v in value.items() if is_part(k))
-    elif kind is _SEQUENCE:
-        members = enumerate(value)
-    else:
-        members = ((name, getattr(value, name)) for name in kind)
-    for part, child in members:
+        for part, child in value.items():
+            if isinstance(child, cls):
+                if is_part(part):
+                    found.append((tuple.__new__(Path, (*parts, part)), child))
+            elif kinds.get(type(child), kinds) is not None and is_part(part):
+                _collect(child, (*parts, part), cls, found)
+        return
+    if kind is _SEQUENCE:
+        for index, child in enumerate(value):
+            if isinstance(child, cls):
+                found.append((tuple.__new__(Path, (*parts, str(index))), child))
+            elif kinds.get(type(child), kinds) is not None:
+                _collect(child, (*parts, str(index)), cls, found)
+        return
+    for name in kind:
+        child = getattr(value, name)
         if isinstance(child, cls):
-            found.append((tuple.__new__(Path, (*parts, str(part))), child))
-        elif _kind(type(child)) is not None:
-            _collect(child, (*parts, str(part)), cls, found)
+            found.append((tuple.__new__(Path, (*parts, name)), child))
+        elif kinds.get(type(child), kinds) is not None:
+            _collect(child, (*parts, name), cls, found)
