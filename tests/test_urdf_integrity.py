@@ -294,11 +294,21 @@ def test_the_urdf_benchmark_runs_on_small_settings():
 
     bench = pathlib.Path(__file__).resolve().parents[1] / "bench" / "urdf_bench.py"
     out = subprocess.run(
-        [sys.executable, str(bench), "--json", "--sizes", "20", "40"],
+        [sys.executable, str(bench), "--json", "--sizes", "20", "40", "--varied", "--chain"],
         capture_output=True,
         text=True,
         check=True,
     ).stdout
     result = json.loads(out)
     assert set(result["links"]) == {"20", "40"} and "exponent" in result
-    assert set(result["links"]["40"]) == {"bytes", "kineverse", "pinocchio_s", "elementtree_s"}
+    assert set(result["chain"]) == {"40"} and result["varied"] is True
+    assert set(result["links"]["40"]) == {
+        "bytes",
+        "kineverse",
+        "pinocchio_s",
+        "pinocchio_cpu_s",
+        "elementtree_s",
+        "elementtree_cpu_s",
+    }
+    assert "pinocchio_s" in result["chain"]["40"]
+    assert result["links"]["40"]["kineverse"]["total_cpu_s"] > 0

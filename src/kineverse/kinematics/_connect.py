@@ -49,12 +49,14 @@ class Connect(Operation):
     def __post_init__(self) -> None:
         for name in ("joint", "parent", "child"):
             object.__setattr__(self, name, Path(getattr(self, name)))
+        reads = (Path(self.joint), Path(self.parent) / "pose", Path(self.child))
+        object.__setattr__(self, "_paths", (reads, (Path(self.child),)))
 
     def reads(self) -> tuple[Path, ...]:
-        return (Path(self.joint), Path(self.parent) / "pose", Path(self.child))
+        return self._paths[0]  # type: ignore[attr-defined]
 
     def writes(self) -> tuple[Path, ...]:
-        return (Path(self.child),)
+        return self._paths[1]  # type: ignore[attr-defined]
 
     def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
         joint, parent_pose, child = (inputs[p] for p in self.reads())

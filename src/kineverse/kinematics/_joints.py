@@ -67,7 +67,7 @@ def _unit(axis: Any, owner: str) -> tuple[float, float, float]:
     if type(axis) is tuple and len(axis) == 3 and all(type(v) is float for v in axis):
         n = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
         if n == 1.0:  # a URDF's axes arrive normalised
-            return axis  # type: ignore[return-value]
+            return axis
     a = np.asarray(axis, dtype=float).reshape(-1)
     n = float(np.linalg.norm(a)) if a.shape == (3,) else 0.0
     if not np.isfinite(n) or n < 1e-12:
@@ -279,7 +279,7 @@ class BallJoint(Joint):
 
 
 def _axis_motion(joint: Joint) -> str | None:
-    """"rotation" or "translation" if ``joint``'s transform is built from numeric factors:
+    """ "rotation" or "translation" if ``joint``'s transform is built from numeric factors:
     a revolute or prismatic motion (not overridden) and a numeric origin."""
     kind = getattr(type(joint), "axis_motion", None)
     if kind is None or type(joint).motion is not _MOTIONS[kind]:

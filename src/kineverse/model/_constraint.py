@@ -35,8 +35,9 @@ class Constraint:
 
     def __post_init__(self) -> None:
         for name in ("lower", "upper", "expr"):
-            value = km.as_expr(getattr(self, name))
-            if value.sx.numel() != 1:
+            raw = getattr(self, name)
+            value = km.as_expr(raw)
+            if type(raw) is not float and not isinstance(raw, km.Symbol) and value.sx.numel() != 1:
                 raise ShapeError(f"constraint {name} must be a scalar, got {value.shape}")
             object.__setattr__(self, name, value)
 

@@ -352,7 +352,7 @@ class History:
                 tag=tag,
                 cause=exc,
             ) from exc
-        if not isinstance(outputs, dict) or set(outputs) != set(op.writes()):
+        if not isinstance(outputs, dict) or outputs.keys() != set(op.writes()):
             raise HistoryError(
                 f"operation {tag!r} ({type(op).__name__}) must write exactly "
                 f"{sorted(map(str, op.writes()))}, it returned "

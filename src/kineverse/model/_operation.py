@@ -103,17 +103,34 @@ class Operation:
 
     def reads(self) -> tuple[Path, ...]:
         """The paths this operation reads, in a stable order."""
-        out: list[Path] = []
-        for name, kind in self._kinds().items():
-            if kind == "input":
-                out.append(getattr(self, name))
-            elif kind == "inputs":
-                out.extend(getattr(self, name))
-        return tuple(out)
+        found = self._declared("_reads")
+        if found is None:
+            out: list[Path] = []
+            for name, kind in self._kinds().items():
+                if kind == "input":
+                    out.append(getattr(self, name))
+                elif kind == "inputs":
+                    out.extend(getattr(self, name))
+            found = self._declared("_reads", tuple(out))
+        return found
 
     def writes(self) -> tuple[Path, ...]:
         """The paths this operation writes."""
-        return tuple(getattr(self, n) for n, k in self._kinds().items() if k == "output")
+        found = self._declared("_writes")
+        if found is None:
+            outputs = tuple(getattr(self, n) for n, k in self._kinds().items() if k == "output")
+            found = self._declared("_writes", outputs)
+        return found
+
+    def _declared(self, key: str, value: Any = None) -> Any:
+        """The cached ``reads()``/``writes()`` (an operation is immutable); stores ``value``."""
+        cache = getattr(self, "__dict__", None)
+        if cache is None:
+            return value
+        if value is not None:
+            cache[key] = value
+            return value
+        return cache.get(key)
 
     # -- running ---------------------------------------------------------------------------------
     def compute(self, *args: Any, **values: Any) -> Any:
