@@ -4,6 +4,7 @@ message limit. Real Zenoh sessions on loopback."""
 
 import json
 import threading
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,6 +47,49 @@ class Gate(Operation):
     def compute(self) -> int:
         GATE.wait(20.0)
         return 1
+
+
+@operation_type(registry=REGISTRY, name="test.Slow")
+@dataclass(frozen=True)
+class Slow(Operation):
+    """Writes 1 after 20 ms (at least: sleeping never ends early)."""
+
+    out: Output
+
+    def compute(self) -> int:
+        time.sleep(0.02)
+        return 1
+
+
+def test_a_model_change_stops_at_the_first_operation_boundary_after_its_deadline():
+    model = Model(registry=REGISTRY)
+    model.change([Append("a", Set("a", 0))])
+    start = time.monotonic()
+    with pytest.raises(LimitError, match=r"after \d+ of its 50 operations") as info:
+        model.change([Append(f"s{i}", Slow(f"s{i}")) for i in range(50)], deadline=start + 0.1)
+    # 20 ms each: the 6th operation starts at least 100 ms in, so at most 6 of 50 ran
+    done = int(str(info.value).split("after ")[1].split(" of")[0])
+    assert info.value.limit == "batch_seconds" and done <= 6
+    assert model.tags == ["a"] and model.version == 1  # rolled back whole
+    model.change([Append("b", Slow("b"))], deadline=time.monotonic() + 60.0)
+    assert model.get("b") == 1
+
+
+def test_a_server_abandons_a_slow_batch_between_its_operations(net):  # noqa: F811
+    _, ss, cs, _, _ = net
+    limited = ModelServer(ss, "slow", registry=REGISTRY, limits=Limits(batch_seconds=0.1))
+    try:
+        client = ModelClient(cs, "slow", registry=REGISTRY, timeout=20.0)
+        batch = [Append(f"s{i}", Slow(f"s{i}")) for i in range(200)]  # 4 s if it all ran
+        with pytest.raises(ServerError, match=r"after \d+ of its 200 operations") as info:
+            client.submit(batch)
+        assert info.value.kind == "LimitError" and info.value.limit == "batch_seconds"
+        done = int(info.value.args[0].split("after ")[1].split(" of")[0])
+        assert done <= 6  # not the 200 a check after the batch would have waited for
+        assert limited.model.tags == [] and limited.model.version == 0
+        assert client.submit([Append("quick", Set("quick", 1))]) == 1
+    finally:
+        limited.close()
 
 
 @pytest.mark.parametrize(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sysconfig
 from collections.abc import Mapping
 from pathlib import Path as FilePath
 from urllib.parse import unquote, urlparse
@@ -20,12 +21,13 @@ class PackageResolver:
     directory on ``ROS_PACKAGE_PATH`` (a directory named ``<pkg>`` or holding one, at most
     two levels deep), then the ancestors of the URDF file (``.../<pkg>/urdf/robot.urdf``,
     or a directory beside them named ``<pkg>``), then the packages shipped with Kineverse
-    (:mod:`kineverse.assets`: ``iai_kitchen``, ``fetch_description``, ...).
+    (:mod:`kineverse.assets`: ``iai_kitchen``, ``fetch_description``, ...) and the
+    installed ``example-robot-data``.
     ``package:///a/b`` (no package name) is looked up as ``a/b`` under those roots.
 
     ``confined=True`` (for URDFs and models that arrive over the network): the roots are
-    only the ``packages`` directories, ``ROS_PACKAGE_PATH``, ``base_dir`` and the shipped
-    packages (no ancestors);
+    only the ``packages`` directories, ``ROS_PACKAGE_PATH``, ``base_dir``, the shipped
+    packages and the installed ones (no ancestors);
     a ``package://`` file must lie inside its package, every other path inside a root,
     after resolving ``..`` and symbolic links. ``/etc/passwd``, ``../../x``,
     ``file:///etc/shadow``, ``package:///etc/passwd`` and ``package://p/../../x`` raise
@@ -67,7 +69,7 @@ class PackageResolver:
         shipped = ASSETS / name
         if name and not name.startswith((".", "_")) and _is_dir(shipped):
             return shipped
-        return None  # a 'package://' of an unknown package resolves to None
+        return _installed().get(name)  # None: a 'package://' of an unknown package
 
     def roots(self) -> list[FilePath]:
         """The directories searched for ``package:///a/b`` (and, confined, the only places
@@ -79,7 +81,7 @@ class PackageResolver:
                 roots.append(self.base_dir)
         elif self.base_dir is not None:
             roots += [self.base_dir, *self.base_dir.parents]
-        return [*roots, ASSETS]
+        return [*roots, ASSETS, *_installed().values()]
 
     def _under_roots(self, inner: str) -> FilePath | None:
         for root in self.roots():
@@ -138,6 +140,15 @@ class PackageResolver:
 
 def _within(path: FilePath, root: FilePath) -> bool:
     return path.is_relative_to(os.path.realpath(root))
+
+
+def _installed() -> dict[str, FilePath]:
+    """Robot description packages installed from PyPI (found without ROS_PACKAGE_PATH):
+    ``example-robot-data`` (the PR2 and other robots of the demos), where its wheel puts
+    it (``<site-packages>/cmeel.prefix/share/example-robot-data``)."""
+    share = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share"
+    found = share / "example-robot-data"
+    return {"example-robot-data": found} if _is_dir(found) else {}
 
 
 def _ros_package_path() -> list[FilePath]:

@@ -21,11 +21,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import HistoryError, KineverseError, OperationError, PathError
+from ..errors import HistoryError, KineverseError, LimitError, OperationError, PathError
 from ._events import OperationEvent
 from ._operation import Operation
 from ._path import Path
@@ -158,10 +159,11 @@ def plan(
     sequence: Sequence[tuple[str, Operation]],
     changes: Iterable[Change],
     tags: set[str] | None = None,
+    deadline: float | None = None,
 ) -> tuple[list[tuple[str, Operation]], set[str], int]:
     """The sequence after ``changes`` (applied in order), its tag set and the first
     position that differs from ``sequence``; validates tags and references. ``tags``: the
-    tags of ``sequence`` if the caller has them."""
+    tags of ``sequence`` if the caller has them; ``deadline``: see :meth:`History.change`."""
     seq = list(sequence)
     first = len(seq)
     tags = {t for t, _ in seq} if tags is None else set(tags)
@@ -182,7 +184,9 @@ def plan(
         if not isinstance(op, Operation):
             raise HistoryError(f"{role} {tag!r}: {op!r} is not an Operation", tag=tag)
 
-    for change in changes:
+    for count, change in enumerate(changes):
+        if deadline is not None and not count % 1024 and time.monotonic() > deadline:
+            _overdue(f"while checking its changes, at change {count}", change)
         if isinstance(change, Append):
             new(change.tag, change.op, "append")
             first = min(first, len(seq))
@@ -244,17 +248,22 @@ class History:
     def __len__(self) -> int:
         return len(self._entries)
 
-    def change(self, changes: Iterable[Change]) -> tuple[set[Path], list[OperationEvent]]:
+    def change(
+        self, changes: Iterable[Change], deadline: float | None = None
+    ) -> tuple[set[Path], list[OperationEvent]]:
         """Apply ``changes`` atomically; returns the changed paths and operation events.
 
         The bookkeeping outside the re-run part is list slicing (no per-operation Python
         work), so appending to a long history costs what the new operations cost.
+        ``deadline`` (a ``time.monotonic()`` value): the change is abandoned at the first
+        operation boundary after it, so it overruns by at most one operation.
 
         Raises:
             HistoryError: naming the tag, operation and path at fault; nothing changed.
+            LimitError: ``deadline`` passed (``limit="batch_seconds"``); nothing changed.
         """
         old_seq = self._sequence
-        seq, tags, k = plan(old_seq, changes, self._tags)  # seq[:k] == old_seq[:k]
+        seq, tags, k = plan(old_seq, changes, self._tags, deadline)  # seq[:k] == old_seq[:k]
         old_entries, old_states = self._entries, self._states
         records = {e.tag: e for e in old_entries[k:]}
         entries, states = old_entries[:k], old_states[:k]
@@ -266,6 +275,8 @@ class History:
         rerun: list[str] = []
         ran: set[Path] = set()  # what re-run operations wrote
         for position, (tag, op) in enumerate(seq[k:], start=k):
+            if deadline is not None and time.monotonic() > deadline:
+                _overdue(f"after {position - k} of its {len(seq) - k} operations", tag)
             entry = self._reuse(records.get(tag), op, state)
             if entry is None:
                 entry = self._run(tag, op, state)
@@ -381,6 +392,16 @@ class History:
                     cause=exc,
                 ) from exc
         return state
+
+
+def _overdue(when: str, before: Any) -> None:
+    tag = getattr(before, "tag", before)
+    raise LimitError(
+        f"the batch ran out of time {when} (before {tag!r}); it is rolled back: split it "
+        "or raise the limit (batch_seconds)",
+        limit="batch_seconds",
+        value=when,
+    )
 
 
 def _operation_events(

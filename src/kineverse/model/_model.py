@@ -65,18 +65,23 @@ class Model:
         self.version = 0
 
     # -- changing the history ------------------------------------------------------------------
-    def change(self, changes: Iterable[Change]) -> ChangeStats:
+    def change(self, changes: Iterable[Change], *, deadline: float | None = None) -> ChangeStats:
         """Apply a batch of changes atomically (all or nothing).
+
+        ``deadline`` (a ``time.monotonic()`` value): the batch is abandoned, and nothing
+        changes, at the first operation boundary after it (a server's ``batch_seconds``);
+        it is not checked inside :meth:`batch`, whose changes are applied at its end.
 
         Raises:
             HistoryError: naming the operation, tag and path at fault; nothing changed.
+            LimitError: ``deadline`` passed before the last operation ran; nothing changed.
         """
         changes = list(changes)
         if self._batch is not None:
             self._batch.extend(changes)
             return self._history.stats
         old_state = self._history.state
-        changed, op_events = self._history.change(changes)
+        changed, op_events = self._history.change(changes, deadline)
         self.version += 1
         touched = self._update_constraints(old_state, changed)
         self._events.queue(changed, touched, op_events)

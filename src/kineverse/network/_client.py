@@ -8,8 +8,9 @@ liveliness token and resynchronise when it comes back.
 
 from __future__ import annotations
 
+import os
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from .. import math as km
@@ -41,7 +42,11 @@ _DELETED = object()
 
 
 class ModelClient(Peer):
-    """Mirrors the data at ``root`` of the model served under ``kineverse/<world>``."""
+    """Mirrors the data at ``root`` of the model served under ``kineverse/<world>``.
+
+    Meshes in the mirrored data name files inside this machine's package roots only
+    (``packages``, ``ROS_PACKAGE_PATH``, the shipped and installed packages); the others
+    are dropped (see :attr:`meshes`)."""
 
     def __init__(
         self,
@@ -51,8 +56,9 @@ class ModelClient(Peer):
         root: PathLike = "",
         registry: Registry = DEFAULT_REGISTRY,
         timeout: float = 5.0,
+        packages: Mapping[str, str | os.PathLike[str]] | None = None,
     ) -> None:
-        super().__init__(session, world, registry, timeout)
+        super().__init__(session, world, registry, timeout, packages)
         self.root = Path(root)
         self._snapshot_version = -1
         self._data: dict[str, Any] = {}
@@ -74,6 +80,7 @@ class ModelClient(Peer):
         reply, server = self._query(self.keys.snapshot, {"root": str(self.root)})
         snap = reply.get("snapshot")
         data = Model.read_snapshot(snap, registry=self.registry) if snap else None
+        data = self.meshes(data, str(self.root))
         with self._lock:
             self._snapshot_version = int(reply["version"])
             self._path_versions = {}
@@ -90,11 +97,11 @@ class ModelClient(Peer):
         if doc["version"] <= self._snapshot_version:
             return  # already in the snapshot
         changed = Path(doc["path"])
-        value = (
-            _DELETED
-            if doc.get("deleted")
-            else Model.read_snapshot(doc["snapshot"], registry=self.registry)
-        )
+        if doc.get("deleted"):
+            value: Any = _DELETED
+        else:
+            value = Model.read_snapshot(doc["snapshot"], registry=self.registry)
+            value = self.meshes(value, str(changed))
         path = changed
         if len(changed) < len(self.root):  # an ancestor replaced in one piece: our part
             path = self.root
@@ -206,6 +213,10 @@ class OperationsClient(Peer):
 
     A batch published by the server is applied locally as it was applied there; a gap in
     the versions (a lost message) or a filtered mirror triggers a fresh history query.
+    The operations' meshes are re-resolved inside this machine's package roots first
+    (``packages``, ``ROS_PACKAGE_PATH``, the shipped and installed packages); the others are
+    dropped (see :attr:`meshes`), so nothing built on :attr:`model` (a collision scene, a
+    viewer, a simulator) reads a file a remote peer named.
     """
 
     def __init__(
@@ -216,8 +227,9 @@ class OperationsClient(Peer):
         paths: Iterable[PathLike] | None = None,
         registry: Registry = DEFAULT_REGISTRY,
         timeout: float = 5.0,
+        packages: Mapping[str, str | os.PathLike[str]] | None = None,
     ) -> None:
-        super().__init__(session, world, registry, timeout)
+        super().__init__(session, world, registry, timeout, packages)
         self.paths = None if paths is None else [str(Path(p)) for p in paths]
         #: The locally rebuilt model (its own ``version`` counts local changes).
         self.model = Model(registry=registry)
@@ -235,7 +247,7 @@ class OperationsClient(Peer):
             reply, server = self._query(self.keys.history, request)
             fresh = Model.load(reply["model"], registry=self.registry)
             with self._lock:
-                self._adopt(fresh.operations)
+                self._adopt([(t, self.meshes(op, t)) for t, op in fresh.operations])
                 self.server = server
                 self._notice(int(reply["version"]), exact=True)
                 for doc in self._adopt_pending(server):
@@ -265,7 +277,8 @@ class OperationsClient(Peer):
             return  # already in
         if self.paths is None and version == self.version + 1:
             try:
-                self.model.change(decode_changes(doc, self.registry))
+                changes = decode_changes(doc, self.registry)
+                self.model.change([self.meshes(c, getattr(c, "tag", "")) for c in changes])
             except KineverseError:
                 pass  # cannot happen if in sync; the server's history is the truth
             else:

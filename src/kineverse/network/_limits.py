@@ -16,8 +16,11 @@ class Limits:
 
     #: changes in one batch
     batch_changes: int = 100_000
-    #: seconds one batch may take to apply; a slower one is rolled back (each operation's
-    #: own cost is bounded by the size limits, so this is checked when the batch is done)
+    #: seconds one batch may take to apply; a slower one is rolled back. Checked between
+    #: the batch's operations (Python cannot interrupt one that runs) and once more when
+    #: it is done: a batch holds the write lock at most this long plus its slowest single
+    #: operation (whose cost the size limits bound) plus the bookkeeping after its last
+    #: operation (linear in the batch; see docs/protocol.md)
     batch_seconds: float = 10.0
     #: request ids remembered for answering retries with the original result
     remembered_ids: int = 100_000

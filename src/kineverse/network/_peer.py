@@ -5,10 +5,11 @@ from the server the mirror synced with."""
 from __future__ import annotations
 
 import json
+import os
 import threading
 import time
 import uuid
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from typing import Any
 
@@ -16,6 +17,7 @@ import zenoh
 
 from ..errors import KineverseError
 from ..model import Change, Path, PathLike, Registry
+from ._meshes import MeshGuard
 from ._protocol import PROTOCOL_VERSION, Keys, encode_changes, loads, parse
 
 __all__ = ["ConflictError", "Peer", "ServerError"]
@@ -78,11 +80,21 @@ def _answer(replies: list[Any]) -> dict[str, Any] | None:
 class Peer:
     """What both clients share: queries with retries, submission, liveliness."""
 
-    def __init__(self, session: Any, world: str, registry: Registry, timeout: float) -> None:
+    def __init__(
+        self,
+        session: Any,
+        world: str,
+        registry: Registry,
+        timeout: float,
+        packages: Mapping[str, str | os.PathLike[str]] | None = None,
+    ) -> None:
         self.session = session
         self.keys = Keys(world)
         self.registry = registry
         self.timeout = timeout
+        #: Re-resolves the meshes of what arrives inside this machine's package roots
+        #: (``packages`` first); ``meshes.refused`` tells which were dropped and why.
+        self.meshes = MeshGuard(packages)
         #: The server's model version this mirror reflects.
         self.version = -1
         #: True while the server's liveliness token is seen.

@@ -162,7 +162,7 @@ class ModelServer:
         checkpoint = self.model.checkpoint()
         started = time.monotonic()
         try:
-            self.model.change(changes)
+            self.model.change(changes, deadline=started + self.limits.batch_seconds)
             took = time.monotonic() - started
             if took > self.limits.batch_seconds:
                 raise LimitError(
