@@ -35,12 +35,34 @@ from kineverse.network import (
 from kineverse.network._journal import Journal, Record
 
 
+def listening_session():
+    """A session listening on a free loopback port, and its endpoint. The port is free
+    when picked, but another process may take it before Zenoh binds it: then another."""
+    for attempt in range(5):
+        endpoint = free_endpoint()
+        try:
+            return open_session(listen=[endpoint]), endpoint
+        except Exception:
+            if attempt == 4:
+                raise
+    raise AssertionError("unreachable")
+
+
+def connected(a, b, timeout=30.0):
+    """Wait until sessions ``a`` and ``b`` see each other as peers (bounded)."""
+    za, zb = str(a.info.zid()), str(b.info.zid())
+    return wait_for(
+        lambda: zb in {str(z) for z in a.info.peers_zid()}
+        and za in {str(z) for z in b.info.peers_zid()},
+        timeout,
+    )
+
+
 @pytest.fixture
 def net(tmp_path):
-    endpoint = free_endpoint()
-    server_session = open_session(listen=[endpoint])
+    server_session, endpoint = listening_session()
     client_session = open_session(connect=[endpoint])
-    time.sleep(0.3)  # let the peers connect
+    assert connected(server_session, client_session)  # not a fixed sleep: a loaded machine
     server = ModelServer(server_session, "test", journal=tmp_path / "journal.jsonl")
     yield server, server_session, client_session, endpoint, tmp_path
     server.close()
@@ -57,12 +79,15 @@ def wait_for(condition, timeout=5.0):
     return condition()
 
 
-def raw_query(session, key, payload, timeout=5.0):
+def raw_query(session, key, payload, timeout=30.0):
     """The first answer to a raw query, parsed; retried while no queryable answers (a
-    server just started may not be known to ``session`` yet)."""
+    server just started may not be known to ``session`` yet). ``timeout`` bounds the
+    whole wait: it returns as soon as an answer comes, and a loaded machine (eight test
+    suites on two cores) may take seconds to route the first query to a new server."""
     deadline = time.monotonic() + timeout
-    while True:
-        replies = [r for r in session.get(key, payload=payload, timeout=timeout) if r.ok]
+    while True:  # a query a server took is not sent again (a change might apply twice)
+        attempt = max(1.0, deadline - time.monotonic())
+        replies = [r for r in session.get(key, payload=payload, timeout=attempt) if r.ok]
         if replies or time.monotonic() > deadline:
             assert replies, f"no answer to {key}"
             return json.loads(replies[0].ok.payload.to_bytes())

@@ -29,7 +29,7 @@ def request(changes, **extra):
 
 def test_a_retried_request_id_is_answered_with_the_original_result(net):  # noqa: F811
     server, ss, cs, _, tmp = net
-    ModelClient(cs, "test").submit([Append("a", Set("a", 1))])
+    ModelClient(cs, "test", timeout=30.0).submit([Append("a", Set("a", 1))])
     doc = request([Append("b", Set("b", 2))], id="client-7/42")
     first = ask(cs, server, doc)
     again = ask(cs, server, doc)  # the client timed out and retries
