@@ -496,21 +496,22 @@ def load_urdf(
         HistoryError: the operations conflict with the model (e.g. the prefix exists).
     """
     text, file_dir = read_urdf_text(source)
-    robot = parse_urdf(
-        text,
-        base_dir=file_dir if file_dir is not None else base_dir,
-        packages=packages,
-        copy_visuals_to_collisions=copy_visuals_to_collisions,
-        strict_meshes=strict_meshes,
-        confine_meshes=confine_meshes,
-        missing_meshes=missing_meshes,
-    )
-    try:
-        path = Path(prefix) if prefix is not None else Path(escape_part(robot.name))
-    except KineverseError as exc:
-        raise UrdfError(
-            f"robot name {robot.name!r} is not a valid model path; pass prefix=", element="robot"
-        ) from exc
-    with gc_paused():  # thousands of small acyclic objects: collections would cost ~25%
+    with gc_paused():  # thousands of small acyclic objects: collections would cost ~20%
+        robot = parse_urdf(
+            text,
+            base_dir=file_dir if file_dir is not None else base_dir,
+            packages=packages,
+            copy_visuals_to_collisions=copy_visuals_to_collisions,
+            strict_meshes=strict_meshes,
+            confine_meshes=confine_meshes,
+            missing_meshes=missing_meshes,
+        )
+        try:
+            path = Path(prefix) if prefix is not None else Path(escape_part(robot.name))
+        except KineverseError as exc:
+            raise UrdfError(
+                f"robot name {robot.name!r} is not a valid model path; pass prefix=",
+                element="robot",
+            ) from exc
         model.change(urdf_operations(robot, path))
     return path

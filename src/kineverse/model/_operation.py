@@ -75,6 +75,7 @@ class Operation:
     """
 
     _field_kinds: ClassVar[dict[str, str]] = {}
+    _output_names: ClassVar[list[str]]
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -87,6 +88,15 @@ class Operation:
             hints = typing.get_type_hints(cls, include_extras=True)
             cls._field_kinds = {f.name: _kind(hints.get(f.name)) for f in dataclasses.fields(cls)}
         return cls._field_kinds
+
+    @classmethod
+    def _outputs(cls) -> list[str]:
+        found = cls.__dict__.get("_output_names")
+        if found is None:
+            found = [n for n, k in cls._kinds().items() if k == "output"]
+            if cls._field_kinds:  # known (a dataclass): keep
+                cls._output_names = found
+        return found  # type: ignore[no-any-return]
 
     def __post_init__(self) -> None:
         for name, kind in self._kinds().items():
@@ -103,34 +113,33 @@ class Operation:
 
     def reads(self) -> tuple[Path, ...]:
         """The paths this operation reads, in a stable order."""
-        found = self._declared("_reads")
-        if found is None:
-            out: list[Path] = []
-            for name, kind in self._kinds().items():
-                if kind == "input":
-                    out.append(getattr(self, name))
-                elif kind == "inputs":
-                    out.extend(getattr(self, name))
-            found = self._declared("_reads", tuple(out))
-        return found
+        try:
+            return self.__dict__["_reads"]  # type: ignore[no-any-return]
+        except (KeyError, AttributeError):
+            pass
+        out: list[Path] = []
+        for name, kind in self._kinds().items():
+            if kind == "input":
+                out.append(getattr(self, name))
+            elif kind == "inputs":
+                out.extend(getattr(self, name))
+        return self._declared("_reads", tuple(out))
 
     def writes(self) -> tuple[Path, ...]:
         """The paths this operation writes."""
-        found = self._declared("_writes")
-        if found is None:
-            outputs = tuple(getattr(self, n) for n, k in self._kinds().items() if k == "output")
-            found = self._declared("_writes", outputs)
-        return found
+        try:
+            return self.__dict__["_writes"]  # type: ignore[no-any-return]
+        except (KeyError, AttributeError):
+            pass
+        outputs = tuple(getattr(self, n) for n, k in self._kinds().items() if k == "output")
+        return self._declared("_writes", outputs)
 
-    def _declared(self, key: str, value: Any = None) -> Any:
-        """The cached ``reads()``/``writes()`` (an operation is immutable); stores ``value``."""
+    def _declared(self, key: str, value: tuple[Path, ...]) -> tuple[Path, ...]:
+        """Keep ``reads()``/``writes()`` (an operation is immutable) where possible."""
         cache = getattr(self, "__dict__", None)
-        if cache is None:
-            return value
-        if value is not None:
+        if cache is not None:
             cache[key] = value
-            return value
-        return cache.get(key)
+        return value
 
     # -- running ---------------------------------------------------------------------------------
     def compute(self, *args: Any, **values: Any) -> Any:
@@ -147,7 +156,7 @@ class Operation:
             elif kind == "inputs":
                 values[name] = tuple(inputs[p] for p in getattr(self, name))
         result = self.compute(**values)
-        outputs = [n for n, k in kinds.items() if k == "output"]
+        outputs = type(self)._outputs()
         if len(outputs) == 1 and not (isinstance(result, dict) and set(result) == set(outputs)):
             return {getattr(self, outputs[0]): result}
         if not isinstance(result, dict) or set(result) != set(outputs):

@@ -91,7 +91,7 @@ def lookup(root: Any, path: Path, default: Any = MISSING) -> Any:
     """The value at ``path``, or ``default`` if nothing is there."""
     value = root
     for part in path:
-        value = _member(value, part)
+        value = value.get(part, MISSING) if type(value) is dict else _member(value, part)
         if value is MISSING:
             return default
     return value
