@@ -67,7 +67,8 @@ def timed(fn) -> tuple[float, float, object]:
 def kineverse_load(text: str) -> dict[str, float]:
     """``load_urdf`` (parse + the batch into a model), and ``parse_urdf`` alone."""
     parse_s, _, _ = timed(lambda: parse_urdf(text))
-    total_s, total_cpu, _ = timed(lambda: load_urdf(Model(), text, prefix="tree"))
+    model = Model()  # kept: freeing a 10k-link model is not part of loading it
+    total_s, total_cpu, _ = timed(lambda: load_urdf(model, text, prefix="tree"))
     return {
         "parse_s": round(parse_s, 3),
         "build_s": round(total_s - parse_s, 3),
