@@ -96,7 +96,7 @@ class Operation:
             found = [n for n, k in cls._kinds().items() if k == "output"]
             if cls._field_kinds:  # known (a dataclass): keep
                 cls._output_names = found
-        return found  # type: ignore[no-any-return]
+        return found
 
     def __post_init__(self) -> None:
         for name, kind in self._kinds().items():
@@ -114,7 +114,7 @@ class Operation:
     def reads(self) -> tuple[Path, ...]:
         """The paths this operation reads, in a stable order."""
         try:
-            return self.__dict__["_reads"]  # type: ignore[no-any-return]
+            return self.__dict__["_reads"]
         except (KeyError, AttributeError):
             pass
         out: list[Path] = []
@@ -128,7 +128,7 @@ class Operation:
     def writes(self) -> tuple[Path, ...]:
         """The paths this operation writes."""
         try:
-            return self.__dict__["_writes"]  # type: ignore[no-any-return]
+            return self.__dict__["_writes"]
         except (KeyError, AttributeError):
             pass
         outputs = tuple(getattr(self, n) for n, k in self._kinds().items() if k == "output")
