@@ -36,7 +36,6 @@ __all__ = [
     "PrismaticJoint",
     "RevoluteJoint",
     "ScrewJoint",
-    "prepare_transforms",
 ]
 
 

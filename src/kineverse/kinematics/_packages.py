@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import sysconfig
 from collections.abc import Mapping
@@ -142,6 +143,7 @@ def _within(path: FilePath, root: FilePath) -> bool:
     return path.is_relative_to(os.path.realpath(root))
 
 
+@functools.cache
 def _installed() -> dict[str, FilePath]:
     """Robot description packages installed from PyPI (found without ROS_PACKAGE_PATH):
     ``example-robot-data`` (the PR2 and other robots of the demos), where its wheel puts
