@@ -29,3 +29,23 @@ def fuzz_examples(request):
     ``--fuzz-long``)."""
     long = request.config.getoption("--fuzz-long")
     return lambda ci, many: many if long else ci
+
+
+@pytest.fixture
+def served_world():
+    """A model server of world ``"test"`` on a free 127.0.0.1 port and a client session
+    with an operations client on it: ``(session, writer)``."""
+    from kineverse.network import ModelServer, OperationsClient, free_endpoint, open_session
+
+    endpoint = free_endpoint()
+    server_session = open_session(listen=[endpoint])
+    client_session = open_session(connect=[endpoint])
+    server = ModelServer(server_session, "test")
+    writer = OperationsClient(client_session, "test", timeout=10.0)
+    try:
+        yield client_session, writer
+    finally:
+        writer.close()
+        server.close()
+        client_session.close()
+        server_session.close()

@@ -15,7 +15,6 @@ from kineverse.apps._learn_model import LearnedModel, learned_changes, part_shap
 from kineverse.errors import KineverseError
 from kineverse.kinematics import Frame, PrismaticJoint, load_urdf
 from kineverse.model import Append, Create, Model
-from kineverse.network import ModelServer, OperationsClient, open_session
 from kineverse.sim import (
     LocalObject,
     Opening,
@@ -26,7 +25,7 @@ from kineverse.sim import (
     local_model,
     parse_local_object,
 )
-from test_network import free_endpoint, wait_for
+from test_network import wait_for
 
 CABINET = str(assets.urdf("cabinet"))
 DRAWER = "cabinet/joints/drawer_joint"
@@ -90,34 +89,18 @@ def test_local_objects_parse_and_fail_with_typed_errors(tmp_path):
     assert isinstance(SimulationError("x"), KineverseError)
 
 
-@pytest.fixture
-def served():
-    endpoint = free_endpoint()
-    server_session = open_session(listen=[endpoint])
-    client_session = open_session(connect=[endpoint])
-    server = ModelServer(server_session, "learn")
-    writer = OperationsClient(client_session, "learn", timeout=10.0)
-    try:
-        yield client_session, writer
-    finally:
-        writer.close()
-        server.close()
-        client_session.close()
-        server_session.close()
-
-
-def test_an_object_only_the_simulator_knows_is_learned_and_uploaded(served):
-    session, writer = served
+def test_an_object_only_the_simulator_knows_is_learned_and_uploaded(served_world):
+    session, writer = served_world
     robot = Model()
     robot.append("create world", Create("world", Frame()))
     load_urdf(robot, assets.urdf("testbot"), prefix="testbot")
     writer.submit([Append(t, op) for t, op in robot.operations])
     local = local_model([LocalObject(CABINET, "cabinet", 2.0, 0.0, np.pi)])
     sim = SimulatorNode(
-        session, "learn", robot="testbot", camera="base_link", realtime_factor=0.0,
+        session, "test", robot="testbot", camera="base_link", realtime_factor=0.0,
         openings=[Opening(DRAWER, 0.25, 1.0)], local=local, alpha=0.005,
     )  # fmt: skip
-    learner = LearnerNode(session, "learn", shapes=CABINET)
+    learner = LearnerNode(session, "test", shapes=CABINET)
     runner = threading.Thread(target=sim.run, kwargs={"duration": 8.0})
     runner.start()
     try:

@@ -22,10 +22,9 @@ from kineverse.kinematics import (
     load_urdf,
 )
 from kineverse.model import Append, Create, Delete, Model, Replace
-from kineverse.network import ModelServer, OperationsClient, open_session
 from kineverse.sim import Opening, Renderer, SimKeys, Simulation, SimulatorNode
 from robots import URDFS
-from test_network import free_endpoint, wait_for
+from test_network import wait_for
 
 DOOR = "microwave/joints/door_joint"
 BUTTON = "microwave/joints/button_joint"
@@ -103,33 +102,17 @@ def test_a_rebuilt_scene_keeps_the_state_of_what_persists():
     renderer.close()
 
 
-@pytest.fixture
-def served():
-    endpoint = free_endpoint()
-    server_session = open_session(listen=[endpoint])
-    client_session = open_session(connect=[endpoint])
-    server = ModelServer(server_session, "follow")
-    writer = OperationsClient(client_session, "follow", timeout=10.0)
-    try:
-        yield client_session, writer
-    finally:
-        writer.close()
-        server.close()
-        client_session.close()
-        server_session.close()
-
-
-def test_the_node_follows_uploads_changes_and_removals_on_the_server(served):
-    session, writer = served
+def test_the_node_follows_uploads_changes_and_removals_on_the_server(served_world):
+    session, writer = served_world
     start = placed(placed(world(), "testbot", "testbot", 0.0), "microwave", "microwave", 1.5)
     writer.submit([Append(t, op) for t, op in start.operations])
     statuses: list[dict] = []
-    keys = SimKeys("follow")
+    keys = SimKeys("test")
     listener = session.declare_subscriber(
         keys.status, lambda s: statuses.append(json.loads(s.payload.to_bytes()))
     )
     node = SimulatorNode(
-        session, "follow", robot="testbot", camera="base_link", realtime_factor=0.0,
+        session, "test", robot="testbot", camera="base_link", realtime_factor=0.0,
         openings=[Opening("door_joint", 1.2, 0.05, ramp=0.1)],
     )  # fmt: skip
     runner = threading.Thread(target=node.run, kwargs={"duration": None})
