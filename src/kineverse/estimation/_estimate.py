@@ -109,19 +109,27 @@ def _select(
     if fixed is None and "fixed" in families:
         fixed = fit_family("fixed", rel, noise)
     rest = None if fixed is None else fixed.offset
-    for family in sorted(families, key=_LATE.count):  # planar and path last
+    late = [f for f in families if f in _LATE]
+    for family in [f for f in families if f not in _LATE] + late:
         if family in _LATE and fits and not _may_win(family, fits, rel, noise, wild):
             continue
         fit = fixed if family == "fixed" else fit_family(family, rel, noise, rest=rest)
         if fit is not None:
             fits[family] = fit
+    if fits and _doubt(min(fits.values(), key=lambda f: f.bic), noise):
+        for family in late:  # no 1-DoF family identifies the motion: try the others
+            if family not in fits and (fit := fit_family(family, rel, noise, rest=rest)):
+                fits[family] = fit
     if not fits:
         return Edge(parent, child, None, {}, False, "no family shows enough motion to fit")
     best = min(fits.values(), key=lambda f: f.bic)
     why = _doubt(best, noise)
     fixed = fits.get("fixed")
     if why and fixed is not None and not _doubt(fixed, noise):
-        best, why = fixed, ""  # the motion is not significant: the parts move together
+        # the motion is not significant (or not more than the fixed fit explains as
+        # well): the parts move together
+        if why.startswith("no significant") or fixed.inliers.mean() > best.inliers.mean() - 0.1:
+            best, why = fixed, ""
     if why:
         return Edge(parent, child, None, fits, False, f"{parent} -> {child}: {why}")
     return Edge(parent, child, best, fits, True)

@@ -41,8 +41,10 @@ _SAMPLES = 30
 
 @dataclass(frozen=True)
 class Noise:
-    """Standard deviations of the observation noise of a relative pose: ``position`` [m]
-    and ``rotation`` [rad]."""
+    """Standard deviations of an observed pose's noise per axis: ``position`` [m] along
+    each of x, y, z and ``rotation`` [rad] about each axis (a pose's error then has
+    RMS length √3 σ). For :func:`estimate_articulation` the noise of each part's
+    pose in its own frame; for :func:`fit_family` that of the relative poses."""
 
     position: float = 0.005
     rotation: float = float(np.radians(2.0))
