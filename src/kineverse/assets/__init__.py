@@ -57,13 +57,17 @@ def path(name: str) -> FilePath:
 
 
 #: models of installed packages: name → (pip extra, package share folder, URDF in it)
-_INSTALLED = {"pr2": ("robots", "example-robot-data", "robots/pr2_description/urdf/pr2.urdf")}
+_INSTALLED = {
+    "pr2": ("robots", "example-robot-data", "robots/pr2_description/urdf/pr2.urdf"),
+    "panda": ("robots", "example-robot-data", "robots/panda_description/urdf/panda.urdf"),
+    "ur5": ("robots", "example-robot-data", "robots/ur_description/urdf/ur5_robot.urdf"),
+}
 
 
 def urdf(name: str) -> FilePath:
     """The URDF file of a shipped model — ``iai_kitchen``, ``fetch``, ``fetch_thesis``,
-    ``testbot``, ``microwave``, ``cabinet`` — or of an installed one: ``pr2``
-    (example-robot-data)."""
+    ``testbot``, ``microwave``, ``cabinet`` — or of an installed one: ``pr2``,
+    ``panda``, ``ur5`` (example-robot-data, extra ``robots``)."""
     if name in _INSTALLED:
         extra, package, file = _INSTALLED[name]
         share = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / package

@@ -13,7 +13,7 @@ from ._gallery_mechanisms import CRANK_R, ROD_D
 __all__ = ["FEATURED", "SCREW_PITCH", "hinge", "mechanisms"]
 
 SCREW_PITCH = 0.01  # m/rad, the gallery's screw
-#: the pair of each mechanism that the issue names (the nut, the piston driven through the
+#: the featured pair of each mechanism (the nut, the piston driven through the
 #: crank, the ball's 3 DoF, the coupler)
 FEATURED = {"screw": "base-nut", "crank_slider": "crank-piston", "ball": "base-ball",
             "four_bar": "ground-coupler"}  # fmt: skip

@@ -5,11 +5,9 @@ the gallery's mechanisms in closed form."""
 
 from __future__ import annotations
 
-import sysconfig
 from collections.abc import Sequence
 from dataclasses import replace
 from itertools import combinations
-from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
@@ -138,15 +136,6 @@ def kitchen_whole(steps: int = 20) -> Scene:
     return _urdf_scene("kitchen", "kitchen", model, root, links, moves, {}, steps)
 
 
-def _erd(name: str) -> FilePath:
-    share = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data"
-    path = share / {"panda": "robots/panda_description/urdf/panda.urdf",
-                    "ur5": "robots/ur_description/urdf/ur5_robot.urdf"}[name]  # fmt: skip
-    if not path.is_file():
-        raise KineverseError(f"the {name} arm needs example-robot-data (extra 'robots')")
-    return path
-
-
 def arm(name: str, steps: int = 20) -> Scene:
     """An example-robot-data arm's links while each joint turns from home by
     :data:`ARM_STROKE` and back."""
@@ -155,7 +144,7 @@ def arm(name: str, steps: int = 20) -> Scene:
     model = Model()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        root = load_urdf(model, _erd(name))
+        root = load_urdf(model, assets.urdf(name))
     links, home_values = ARMS[name]
     obj = model[root]
     arm_joints = [j for j in obj.joints.values()

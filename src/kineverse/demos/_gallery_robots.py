@@ -5,14 +5,11 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from pathlib import Path as FilePath
 
 import numpy as np
 
 from .. import assets
 from .. import math as km
-from .._extras import install_hint
-from ..errors import MissingExtraError
 from ..kinematics import DiffDriveJoint, Frame, frames, insert_joint, load_urdf
 from ..model import Create, Model, Path
 from ._gallery_draw import numeric, symbols_of
@@ -80,19 +77,9 @@ def fetch_diffdrive() -> tuple[Model, dict, Callable[[], bool]]:
 
 
 def pr2() -> tuple[Model, dict, Callable[[], bool]]:
-    import sysconfig
-
-    root = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data"
-    if not root.is_dir():
-        raise MissingExtraError(
-            f"the gallery's PR2 needs example-robot-data, which is not installed: "
-            f"{install_hint('robots')}",
-            extra="robots",
-            modules=("example_robot_data",),
-        )
     m = Model()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        load_urdf(m, root / "robots/pr2_description/urdf/pr2.urdf", prefix="pr2")
+        load_urdf(m, assets.urdf("pr2"), prefix="pr2")
     state = {s: 0.1 for f in frames(m).values() for s in symbols_of(f.pose)}
     return m, state, lambda: _fk_close(m, state)
