@@ -19,8 +19,10 @@ from ._scene import BodyNodes
 __all__ = ["Viewer", "server_url", "start_server"]
 
 #: Seconds between slider and status updates while values stream in (the view itself
-#: follows every one).
-PANEL_PERIOD = 0.2
+#: follows every one; re-rendering a few dozen sliders costs a software-WebGL browser
+#: more than the scene), and of quiet after which they show the last values at once.
+PANEL_PERIOD = 1.0
+PANEL_SETTLE = 0.3
 #: Seconds of adding meshes between two pose updates while a model's meshes load.
 MESH_SECONDS = 0.05
 
@@ -118,7 +120,7 @@ class Viewer:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._camera_set = False
-        self._panel_shown = 0.0
+        self._panel_shown = self._values_changed = 0.0
         self._panel_stale = False
         self._shown_version = -1
         self._handle = model.on_path(self.root, self._mark_model)
@@ -193,15 +195,19 @@ class Viewer:
         if self.poses is None:
             return
         now = time.monotonic()
-        panel_due = now - self._panel_shown >= PANEL_PERIOD
+        if dirty:
+            self._values_changed = now
+        panel_due = now - self._panel_shown >= PANEL_PERIOD or (
+            not dirty and now - self._values_changed >= PANEL_SETTLE
+        )
         if dirty or (self._panel_stale and panel_due):
             with self.server.atomic():  # one message window per update
                 if dirty:
                     self.nodes.set_poses(self.poses(values))
                     self.updates += 1
                 self._panel_stale = True
-                # the sliders and the status line follow at a few Hz (each one changed is
-                # a widget for the browser to redraw), a new model version at once
+                # the sliders and the status line follow once a second while values
+                # stream, then when they stop; a new model version at once
                 if panel_due or self._shown_version != self.version:
                     shown = {s: values[s] for s in self.poses.symbols if s in values}
                     self.panel.show_values(shown)
