@@ -5,13 +5,14 @@ Node.js and npm, guarded by a file lock; a stamp file marks it complete."""
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import os
 import pathlib
 import shutil
 import subprocess
 from collections.abc import Sequence
+
+from _peer_venv import build_once
 
 
 def npm_root() -> pathlib.Path:
@@ -32,16 +33,8 @@ def peer_folder(name: str, packages: Sequence[str], *, timeout: float = 600.0) -
     """
     key = hashlib.sha256("\n".join(packages).encode()).hexdigest()[:10]
     folder = npm_root() / f"{name}-{key}"
-    stamp = folder / ".kineverse-complete"
-    if stamp.exists():
-        return folder
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    with open(folder.parent / f".{folder.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if stamp.exists():
-            return folder
-        if folder.exists():
-            shutil.rmtree(folder)  # a half-installed folder of an interrupted run
+
+    def build() -> None:
         folder.mkdir()
         (folder / "package.json").write_text('{"private": true, "type": "module"}\n')
         subprocess.run(
@@ -51,5 +44,6 @@ def peer_folder(name: str, packages: Sequence[str], *, timeout: float = 600.0) -
             capture_output=True,
             timeout=timeout,
         )
-        stamp.write_text("\n".join(packages) + "\n")
+
+    build_once(folder, build, "\n".join(packages) + "\n")
     return folder

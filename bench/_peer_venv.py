@@ -15,12 +15,29 @@ import pathlib
 import shutil
 import subprocess
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 
 def peer_root() -> pathlib.Path:
     default = pathlib.Path.home() / ".cache" / "kineverse" / "peer-venvs"
     return pathlib.Path(os.environ.get("KINEVERSE_PEER_VENVS", default))
+
+
+def build_once(folder: pathlib.Path, build: Callable[[], None], stamp_text: str) -> None:
+    """Run ``build()`` to fill ``folder`` unless a stamp file says it is complete; under a
+    file lock (parallel runs build it once), from scratch after an interrupted build."""
+    stamp = folder / ".kineverse-complete"
+    if stamp.exists():
+        return
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    with open(folder.parent / f".{folder.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if stamp.exists():
+            return
+        if folder.exists():
+            shutil.rmtree(folder)  # half-built by an interrupted run
+        build()
+        stamp.write_text(stamp_text)
 
 
 def peer_python(
@@ -39,16 +56,8 @@ def peer_python(
         key = hashlib.sha256("\n".join(requirements).encode()).hexdigest()[:10]
         venv = peer_root() / f"{name}-{key}"
     python = venv / "bin" / "python"
-    stamp = venv / ".kineverse-complete"
-    if stamp.exists():
-        return python
-    venv.parent.mkdir(parents=True, exist_ok=True)
-    with open(venv.parent / f".{venv.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if stamp.exists():
-            return python
-        if venv.exists():
-            shutil.rmtree(venv)  # a half-built venv of an interrupted run
+
+    def build() -> None:
         subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=timeout)
         subprocess.run(
             [str(python), "-m", "pip", "install", "--quiet", *requirements],
@@ -56,5 +65,6 @@ def peer_python(
             capture_output=True,
             timeout=timeout,
         )
-        stamp.write_text("\n".join(requirements) + "\n")
+
+    build_once(venv, build, "\n".join(requirements) + "\n")
     return python
