@@ -74,3 +74,25 @@ def test_the_all_extra_holds_every_other_runtime_extra():
     named = set(entry.split("[", 1)[1].rstrip("]").split(","))
     assert entry.startswith(meta["name"] + "[")
     assert named == set(extras) - {"all", "test", "docs"}
+
+
+#: what `pip install -e ".[plot]"` (the README's first command) leaves out
+NOT_IN_PLOT = {
+    "daqp", "coal", "zenoh", "mujoco", "viser", "trimesh", "coacd", "scipy", "cyclonedds",
+    "rosbags", "mcap", "pinocchio", "example_robot_data", "tqdm", "xacrodoc", "proxsuite",
+}  # fmt: skip
+
+
+def test_the_readme_main_job_needs_only_the_plot_extra(tmp_path):
+    out = tmp_path / "diffdrive.png"
+    args = ["demo", "diffdrive", "--out", str(out)]
+    code = f"from kineverse.cli import main\nsys.exit(main({args!r}))"
+    result = _run(NOT_IN_PLOT, code)
+    assert result.returncode == 0, result.stderr
+    assert out.stat().st_size > 0
+
+
+def test_every_help_page_builds_without_optional_extras():
+    result = _run(NOT_IN_PLOT, "from kineverse.cli import main\nsys.exit(main(['demo', '--help']))")
+    assert result.returncode == 0, result.stderr
+    assert "pushing" in result.stdout

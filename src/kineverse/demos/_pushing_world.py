@@ -11,7 +11,6 @@ import numpy as np
 
 from .. import assets
 from .. import math as km
-from ..apps import robot_setup
 from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, Frame, OmniBaseJoint, insert_joint, load_urdf
 from ..model import Create, Model, Path
@@ -93,6 +92,8 @@ def build(robot: str, *, base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     x, y, yaw = joint.dofs()
     start = {x: base_pose[0], y: base_pose[1], yaw: base_pose[2]}
     joints = model.get(prefix).joints
+    from ..apps import robot_setup  # here: the CLI reads PARTS without the motion extra
+
     setup = robot_setup("pr2" if name == "pr2" else "fetch-omni")  # tucked, links, camera
     for jname, value in setup.rest.items():
         for s in joints[jname].dofs():
