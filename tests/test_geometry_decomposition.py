@@ -106,3 +106,52 @@ def test_a_degenerate_mesh_is_a_typed_error_and_the_scene_stays(tmp_path, tmp_ca
     assert scene.closest_points("world/probe", "world/box").distance > 0.01
     with pytest.raises(GeometryError, match="unknown mesh mode"):
         MeshCache().geometries(Mesh(str(box)), "voxels")  # type: ignore[arg-type]
+
+
+def test_branch_and_bound_over_parts_equals_the_minimum_over_every_part(tmp_cache):
+    """A body of many convex parts: pairs_within's branch and bound (parts in the order
+    of their bounding volumes' distance, skipped when they cannot beat the best) gives
+    the minimum over every part pair, with the witness points of that part; and it
+    queries fewer parts than there are."""
+    import coal
+
+    m, scene = probe_scene(HANDLE, "decomposition")
+    parts = scene.objects("world/box")
+    probe = scene.objects("world/probe")[0]
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+    request.enable_signed_distance = True
+    rng = np.random.default_rng(3)
+    calls = 0
+    for offset in rng.uniform(-0.08, 0.08, 25):
+        scene.update({x: offset})
+        found = scene.pairs_within(0.2)
+        calls += scene._queries.calls
+        brute = []
+        for part in parts:
+            result.clear()
+            brute.append(coal.distance(probe, part, request, result))
+        assert len(found) == 1
+        assert found[0].distance == pytest.approx(min(brute), abs=1e-9)
+        fresh = scene.closest_points("world/probe", "world/box")
+        assert fresh.distance == pytest.approx(min(brute), abs=1e-9)
+        np.testing.assert_allclose(found[0].point_b, fresh.point_b, atol=1e-9)
+    assert calls < 25 * len(parts)
+
+
+def test_a_rebuilt_body_does_not_reuse_the_old_geometrys_results():
+    from kineverse.model import Set
+
+    m = Model()
+    m.append("world", Create("world", {}))
+    m.append(
+        "a",
+        Create(
+            "world/a", RigidBody(pose=km.translation(1, 0, 0), collisions=(Shape(Sphere(0.1)),))
+        ),
+    )
+    m.append("b", Create("world/b", RigidBody(collisions=(Shape(Sphere(0.1)),))))
+    scene = CollisionScene(m)
+    assert scene.pairs_within(2.0)[0].distance == pytest.approx(0.8)
+    m.append("bigger", Set("world/b/collisions", (Shape(Sphere(0.3)),)))
+    m.dispatch_events()
+    assert scene.pairs_within(2.0)[0].distance == pytest.approx(0.6)

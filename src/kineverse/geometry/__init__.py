@@ -9,8 +9,8 @@ _require("kineverse.geometry", "geometry", "coal", "trimesh")
 from ._generate import collision_rules as collision_rules
 from ._meshes import MeshCache as MeshCache
 from ._meshes import MeshMode as MeshMode
-from ._pairs import ClosestPoints as ClosestPoints
-from ._pairs import Contact as Contact
+from ._results import ClosestPoints as ClosestPoints
+from ._results import Contact as Contact
 from ._scene import CollisionScene as CollisionScene
 from ._subworld import Subworld as Subworld
 

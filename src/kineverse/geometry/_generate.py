@@ -74,9 +74,8 @@ def collision_rules(
 
         def colliding(state: np.ndarray, pairs: list[tuple[int, int]]) -> list[tuple[int, int]]:
             scene.update(state)
-            lo_o, hi_o = scene._aabbs()
-            box_lo = np.minimum.reduceat(lo_o, index.layout.starts)
-            box_hi = np.maximum.reduceat(hi_o, index.layout.starts)
+            index.refresh()
+            box_lo, box_hi = index.lo, index.hi
             ii, jj = np.array(pairs, dtype=int).reshape(-1, 2).T
             gap = np.maximum(box_lo[ii] - box_hi[jj], box_lo[jj] - box_hi[ii]).max(axis=1)
             hits = []

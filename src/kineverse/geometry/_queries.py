@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import coal
 import numpy as np
 
 from ..model import Path, PathLike
-from ._pairs import ClosestPoints, Contact, Layout, PairQueries, object_pairs
+from ._broadphase import Index
+from ._pairs import Layout, PairQueries
+from ._results import ClosestPoints, Contact
 from ._rules import rule_mask
 
 if TYPE_CHECKING:
@@ -20,25 +21,6 @@ if TYPE_CHECKING:
 __all__ = ["SceneQueries"]
 
 Between = tuple[PathLike, PathLike] | None
-
-
-@dataclass(frozen=True)
-class _Index:
-    """The scene's bodies in a fixed order, the pairs never queried (itself, the
-    kinematic parent, user exclusions) and the pairs the collision rules skip."""
-
-    layout: Layout
-    where: dict[Path, int]
-    skip: np.ndarray
-    rules: np.ndarray
-    owner: np.ndarray  # body index of each object
-    T_shape: np.ndarray  # (objects, 4, 4): T_body_shape
-    centre: np.ndarray  # (objects, 3): local AABB centre, in the shape's frame
-    half: np.ndarray  # (objects, 3): local AABB half extents
-
-    @property
-    def paths(self) -> list[Path]:
-        return self.layout.paths
 
 
 class SceneQueries:
@@ -51,7 +33,7 @@ class SceneQueries:
 
     def __init__(self) -> None:
         self._queries = PairQueries()
-        self._layout: _Index | None = None
+        self._layout: Index | None = None
 
     def _entry(self, body: PathLike) -> Body:
         raise NotImplementedError
@@ -59,7 +41,7 @@ class SceneQueries:
     def _sample_poses(self, paths: Sequence[Path], samples: int = 4) -> np.ndarray:
         raise NotImplementedError
 
-    def _index(self) -> _Index:
+    def _index(self) -> Index:
         if self._layout is None:
             paths = list(self._bodies)
             where = {p: i for i, p in enumerate(paths)}
@@ -90,8 +72,9 @@ class SceneQueries:
             boxes = [o.collisionGeometry().aabb_local for o, _ in shapes]
             lo = np.array([b.min_ for b in boxes]).reshape(-1, 3)
             hi = np.array([b.max_ for b in boxes]).reshape(-1, 3)
-            self._layout = _Index(
+            self._layout = Index(
                 layout,
+                [self._bodies[p] for p in paths],
                 where,
                 skip,
                 mask.skip,
@@ -99,6 +82,7 @@ class SceneQueries:
                 np.array([t for _, t in shapes], dtype=float).reshape(-1, 4, 4),
                 (lo + hi) / 2,
                 (hi - lo) / 2,
+                np.linalg.norm((hi - lo) / 2, axis=1),
             )
         return self._layout
 
@@ -111,36 +95,33 @@ class SceneQueries:
         assert i is not None and j is not None
         return bool(index.rules[i, j])
 
-    def _aabbs(self) -> tuple[np.ndarray, np.ndarray]:
-        """World AABBs of every object, from the poses in numpy (the local box rotated:
-        centre R c + t, half extents |R| h; a superset of coal's own box)."""
+    def _pairs_near(
+        self,
+        distance: float,
+        ignore_rules: bool = False,
+        between: Between = None,
+        bodies: Iterable[PathLike] | None = None,
+    ) -> tuple[Index, np.ndarray, np.ndarray]:
+        """The pairs i < j whose world boxes are closer than ``distance`` (Euclidean),
+        not skipped, and (if given) between the two subtrees / with one of ``bodies``."""
         index = self._index()
-        if not len(index.owner):
-            return np.zeros((0, 3)), np.zeros((0, 3))
-        T_body = np.stack(self._poses())[index.owner]
-        R = np.einsum("kij,kjl->kil", T_body[:, :3, :3], index.T_shape[:, :3, :3])
-        t = np.einsum("kij,kj->ki", T_body[:, :3, :3], index.T_shape[:, :3, 3]) + T_body[:, :3, 3]
-        centre = np.einsum("kij,kj->ki", R, index.centre) + t
-        half = np.einsum("kij,kj->ki", np.abs(R), index.half)
-        return centre - half, centre + half
+        index.refresh()
+        groups = None if between is None else (Path(between[0]), Path(between[1]))
+        chosen = None if bodies is None else frozenset(Path(b) for b in bodies)
 
-    def _near(
-        self, distance: float, ignore_rules: bool = False
-    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
-        """Pairs whose world AABBs are closer than ``distance`` and not skipped, and the
-        per-object AABBs it used."""
-        index = self._index()
-        lo_obj, hi_obj = self._aabbs()
-        lo = np.minimum.reduceat(lo_obj, index.layout.starts)  # per body, over its shapes
-        hi = np.maximum.reduceat(hi_obj, index.layout.starts)
-        gap = np.maximum(lo[:, None, :] - hi[None, :, :], lo[None, :, :] - hi[:, None, :])
-        near = np.all(gap < distance, axis=2) & ~index.skip
-        if not ignore_rules:
-            near &= ~index.rules
-        return near, (lo_obj, hi_obj)
+        def allowed() -> np.ndarray:
+            mask = ~index.skip if ignore_rules else ~(index.skip | index.rules)
+            if groups is not None:
+                ga, gb = index.group([groups[0]]), index.group([groups[1]])
+                mask &= (ga[:, None] & gb[None, :]) | (gb[:, None] & ga[None, :])
+            if chosen is not None:
+                one = np.zeros(len(index.paths), dtype=bool)
+                one[[index.where[b] for b in chosen if b in index.where]] = True
+                mask &= one[:, None] | one[None, :]
+            return mask
 
-    def _poses(self) -> list[np.ndarray]:
-        return [self._bodies[p].T_world_body for p in self._index().paths]
+        ii, jj = index.near(distance, (ignore_rules, groups, chosen), allowed)
+        return index, ii, jj
 
     def closest_points(self, a: PathLike, b: PathLike) -> ClosestPoints:
         """The closest points of bodies ``a`` and ``b`` (over all their shapes), whatever
@@ -148,10 +129,10 @@ class SceneQueries:
         self._entry(a), self._entry(b)  # raise, naming the body
         index = self._index()
         ii, jj = np.array([index.where[Path(a)]]), np.array([index.where[Path(b)]])
-        oa, ob, k, _ = object_pairs(index.layout, ii, jj)
-        d, pa, pb, normal = self._queries.exact(index.layout.objects, oa, ob, k, 1)
+        index.refresh()
+        d, pa, pb, normal, _ = self._queries.exact(index.layout, ii, jj, index.boxes)
         # rigid: the inverse is Rᵀ(p − t)
-        ta, tb = self._entry(a).T_world_body, self._entry(b).T_world_body
+        ta, tb = index.T[ii[0]], index.T[jj[0]]
         return ClosestPoints(
             Path(a),
             Path(b),
@@ -173,10 +154,12 @@ class SceneQueries:
         if i is None:
             self._entry(body)  # raises, naming the reason
         assert i is not None
-        near, aabbs = self._near(within, ignore_rules)
-        others = np.nonzero(near[i])[0]
+        index, ii, jj = self._pairs_near(within, ignore_rules, bodies=(index.paths[i],))
+        others = np.where(ii == i, jj, ii)
         ii = np.full(len(others), i)
-        return self._queries.query(index.layout, self._poses(), ii, others, within, aabbs)
+        return self._queries.query(
+            index.layout, index.T, index.stamps, ii, others, within, index.boxes
+        )
 
     def pairs_within(
         self,
@@ -192,36 +175,18 @@ class SceneQueries:
         (``("pr2", "kitchen")``: robot–environment; ``("pr2", "pr2")``: self-distances);
         ``bodies`` only pairs with at least one of these bodies (e.g. an arm's links).
         Pairs the collision rules skip are left out unless ``ignore_rules``.
-        Candidates come from an axis-aligned box test over coal's world AABBs (vectorised;
-        the Python bindings of coal 3 expose no usable broadphase callback), then every
-        candidate gets an exact distance query (of a body of several convex parts, only the
-        parts whose boxes are that close) — except pairs whose relative pose did not
-        change since their last query (e.g. furniture while only the robot moves), which
-        reuse it.
+        Candidates come from a vectorised test of the bodies' world boxes (Euclidean box
+        distance; the Python bindings of coal 3 expose no usable broadphase callback);
+        then a branch and bound over each candidate's object pairs (convex parts): in
+        the order of their bounding volumes' distance (boxes and spheres), an object pair
+        gets an exact query only if its bound is below both ``distance`` and the pair's
+        best so far. Pairs whose relative pose did not change since their last query
+        (e.g. furniture while only the robot moves) reuse it.
         """
-        ii, jj, aabbs = self._candidates(distance, between, ignore_rules, bodies)
-        return self._queries.query(self._index().layout, self._poses(), ii, jj, distance, aabbs)
-
-    def _candidates(
-        self,
-        distance: float,
-        between: Between,
-        ignore_rules: bool,
-        bodies: Iterable[PathLike] | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
-        index = self._index()
-        if len(index.paths) < 2:
-            return np.zeros(0, dtype=int), np.zeros(0, dtype=int), None
-        near, aabbs = self._near(distance, ignore_rules)
-        if between is not None:
-            ga, gb = (np.array([Path(g).is_prefix_of(p) for p in index.paths]) for g in between)
-            near &= (ga[:, None] & gb[None, :]) | (gb[:, None] & ga[None, :])
-        if bodies is not None:
-            chosen = np.zeros(len(index.paths), dtype=bool)
-            chosen[[index.where[Path(b)] for b in bodies if Path(b) in index.where]] = True
-            near &= chosen[:, None] | chosen[None, :]
-        ii, jj = np.nonzero(np.triu(near, k=1))
-        return ii, jj, aabbs
+        index, ii, jj = self._pairs_near(distance, ignore_rules, between, bodies)
+        return self._queries.query(
+            index.layout, index.T, index.stamps, ii, jj, distance, index.boxes
+        )
 
     def candidates(
         self, distance: float, *, between: Between = None, ignore_rules: bool = False
@@ -229,8 +194,8 @@ class SceneQueries:
         """The broadphase's answer: body pairs whose world AABBs are closer than
         ``distance`` (kinematic parent–child, excluded pairs and, unless ``ignore_rules``,
         pairs the collision rules skip left out)."""
-        paths = self._index().paths
-        ii, jj, _ = self._candidates(distance, between, ignore_rules)
+        index, ii, jj = self._pairs_near(distance, ignore_rules, between)
+        paths = index.paths
         return [(paths[i], paths[j]) for i, j in zip(ii.tolist(), jj.tolist(), strict=True)]
 
     def objects(self, body: PathLike) -> list[Any]:

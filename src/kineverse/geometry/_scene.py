@@ -86,9 +86,11 @@ class CollisionScene(SceneQueries):
             del self._bodies[path]
             self.errors.pop(path, None)
         failed: dict[Path, str] = {}
+        unchanged = set()
         for path, body in current.items():
             known = self._bodies.get(path)
             if known is not None and known.body is body:
+                unchanged.add(path)
                 continue
             try:
                 self._bodies[path] = self._build(path, body, known)
@@ -99,7 +101,7 @@ class CollisionScene(SceneQueries):
         self.errors.update(failed)
         self._all = None
         self._layout = None
-        self._queries.keep(set(self._bodies))
+        self._queries.keep(unchanged)  # a rebuilt body's old results are wrong
         self.update(self._state)  # a model change keeps the configuration
         if failed:
             message = "; ".join(f"{p}: {m}" for p, m in failed.items())

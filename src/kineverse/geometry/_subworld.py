@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -18,6 +19,10 @@ if TYPE_CHECKING:
 __all__ = ["Subworld"]
 
 
+#: Pose stamps: unique over the process, a new one with every move of a body.
+STAMPS = itertools.count(1)
+
+
 @dataclass(eq=False)
 class Body:
     body: RigidBody
@@ -25,6 +30,7 @@ class Body:
     objects: list[tuple[Any, np.ndarray]] = field(default_factory=list)  # (coal object, T)
     symbols: frozenset[km.Symbol] = frozenset()
     T_world_body: np.ndarray = field(default_factory=lambda: np.eye(4))
+    stamp: int = field(default_factory=lambda: next(STAMPS))  # changes with T_world_body
 
 
 def set_pose(obj: Any, t: np.ndarray) -> None:
@@ -81,6 +87,7 @@ class Subworld:
         if moving is None or moving.all():
             for entry, t in zip(self._entries, T, strict=True):
                 entry.T_world_body = t
+                entry.stamp = next(STAMPS)
             for obj, r, t in zip(self._objects, R, p, strict=True):
                 obj.setRotation(r)
                 obj.setTranslation(t)
@@ -89,6 +96,7 @@ class Subworld:
         # only bodies depending on a changed value: the others keep their pose
         for e in np.nonzero(moving)[0].tolist():
             self._entries[e].T_world_body = T[e]
+            self._entries[e].stamp = next(STAMPS)
             for o in range(self._first[e], self._first[e + 1]):
                 obj = self._objects[o]
                 obj.setRotation(R[o])
