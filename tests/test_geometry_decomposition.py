@@ -115,7 +115,7 @@ def test_branch_and_bound_over_parts_equals_the_minimum_over_every_part(tmp_cach
     queries fewer parts than there are."""
     import coal
 
-    m, scene = probe_scene(HANDLE, "decomposition")
+    _, scene = probe_scene(HANDLE, "decomposition")
     parts = scene.objects("world/box")
     probe = scene.objects("world/probe")[0]
     request, result = coal.DistanceRequest(), coal.DistanceResult()
