@@ -155,3 +155,18 @@ def test_a_rebuilt_body_does_not_reuse_the_old_geometrys_results():
     m.append("bigger", Set("world/b/collisions", (Shape(Sphere(0.3)),)))
     m.dispatch_events()
     assert scene.pairs_within(2.0)[0].distance == pytest.approx(0.6)
+
+
+def test_a_decomposition_taking_too_long_is_stopped_cached_and_auto_falls_back(tmp_cache):
+    import time
+
+    handle = Mesh(str(HANDLE))
+    with pytest.raises(GeometryError, match=r"took longer than 0\.05 s"):
+        MeshCache(timeout=0.05).decomposition(handle)
+    start = time.perf_counter()
+    with pytest.raises(GeometryError, match="cached"):  # the failure is remembered
+        MeshCache(timeout=0.05).decomposition(handle)
+    assert time.perf_counter() - start < 0.5
+    assert MeshCache(timeout=0.05).chosen_mode(handle, "auto") == "bvh"
+    assert len(MeshCache(timeout=None).decomposition(handle).parts) >= 2  # more time: done
+    assert MeshCache(timeout=0.05).chosen_mode(handle, "auto") == "decomposition"

@@ -22,9 +22,10 @@ def test_the_pr2_reaches_into_the_open_drawer_without_touching_it(world):
     guarded = drawer_reach.reach(model, scene, state, avoid=True, iterations=150, d_min=d_min)
     assert min(free["min_distance"]) < 0  # the plain reach hits the drawer
     clearance = np.array(guarded["min_distance"])
-    # every cycle, exact queries (robot hulls against the kitchen's BVHs): no contact, and
-    # d_min kept up to the first-order error when a pair's closest feature switches
-    assert clearance.min() > d_min - 0.002
+    # every cycle, exact queries (robot hulls against the kitchen's BVHs): d_min kept up
+    # to the rows' first-order error (it was 1.2 mm with one witness pair per body pair,
+    # whenever the witness jumped between the corners of a finger's face)
+    assert clearance.min() > d_min - 2e-4
     assert np.median(clearance[50:]) >= d_min - 1e-4
     assert guarded["goal_error"][-1] < 0.06  # it gets into the drawer, as far as it may
 

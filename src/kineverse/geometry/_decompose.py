@@ -80,12 +80,20 @@ def _cache_file(vertices: np.ndarray, faces: np.ndarray) -> FilePath:
     return km.cache_dir().parent / "coacd" / f"{digest.hexdigest()[:32]}.npz"
 
 
-def decompose(vertices: np.ndarray, faces: np.ndarray, *, name: str = "mesh") -> Decomposition:
+def decompose(
+    vertices: np.ndarray, faces: np.ndarray, *, name: str = "mesh", timeout: float | None = None
+) -> Decomposition:
     """The convex decomposition of a mesh and its measured error, from the disk cache
     (``$KINEVERSE_CACHE_DIR/coacd`` or ``~/.cache/kineverse/coacd``) or computed and stored.
 
+    CoACD runs in a child process, stopped after ``timeout`` seconds (None: no limit). A
+    failure is cached too (beside the entry, with its reason): asking again raises the
+    same error at once, unless the failure was a timeout and the new ``timeout`` is
+    longer.
+
     Raises:
-        GeometryError: naming ``name`` if CoACD fails or returns no usable part.
+        GeometryError: naming ``name`` if CoACD fails, takes too long or returns no
+            usable part.
     """
     path = _cache_file(vertices, faces)
     if path.exists():
@@ -96,14 +104,34 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, *, name: str = "mesh") ->
                 return Decomposition(tuple(points), data["errors"])
         except (OSError, ValueError, KeyError):
             pass  # a damaged cache entry is recomputed
-    parts = _run_coacd(vertices, faces, name)
+    failed = path.with_suffix(".failed")
+    if failed.exists():
+        reason, _, limit = failed.read_text().partition("\n")
+        if not limit or (timeout is not None and timeout <= float(limit)):
+            raise GeometryError(f"convex decomposition of {name} failed (cached): {reason}")
+    try:
+        parts = _run_coacd(vertices, faces, name, timeout)
+    except GeometryError as exc:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        limit = f"\n{exc.seconds}" if isinstance(exc, _TimedOut) else ""
+        failed.write_text(f"{exc}{limit}")
+        raise
     errors = measure_error(vertices, faces, parts)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
     with os.fdopen(fd, "wb") as f:
         np.savez(f, points=np.concatenate(parts), counts=[len(p) for p in parts], errors=errors)
     os.replace(tmp, path)
+    failed.unlink(missing_ok=True)
     return Decomposition(tuple(parts), errors)
+
+
+class _TimedOut(GeometryError):
+    """CoACD did not finish within ``seconds``."""
+
+    def __init__(self, message: str, seconds: float) -> None:
+        super().__init__(message)
+        self.seconds = seconds
 
 
 def _coacd_parts(vertices: np.ndarray, faces: np.ndarray, settings: dict) -> list[np.ndarray]:
@@ -116,29 +144,71 @@ def _coacd_parts(vertices: np.ndarray, faces: np.ndarray, settings: dict) -> lis
     return [np.asarray(points, dtype=float) for points, _ in found]
 
 
-def _run_coacd(vertices: np.ndarray, faces: np.ndarray, name: str) -> list[np.ndarray]:
-    """CoACD with :data:`COACD_SETTINGS`; if it fails or crashes, once more with its
-    manifold preprocessing (remeshing) switched on."""
+def _child(connection: Any, vertices: np.ndarray, faces: np.ndarray, settings: dict) -> None:
+    try:
+        connection.send(("ok", _coacd_parts(vertices, faces, settings)))
+    except Exception as exc:  # CoACD raises plain RuntimeErrors
+        connection.send(("error", str(exc)))
+    finally:
+        connection.close()
+
+
+def _in_child(
+    vertices: np.ndarray, faces: np.ndarray, settings: dict, timeout: float | None
+) -> list[np.ndarray]:
+    """CoACD in a forked child process (spawn would import the caller's main script
+    again), killed after ``timeout`` seconds."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    from concurrent.futures.process import BrokenProcessPool
+
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(  # type: ignore[attr-defined]
+        target=_child, args=(send, vertices, faces, settings), daemon=True
+    )
+    child.start()
+    send.close()
+    try:
+        if not receive.poll(timeout):
+            raise TimeoutError
+        kind, value = receive.recv()
+    except EOFError:
+        raise RuntimeError("CoACD crashed") from None
+    finally:
+        if child.is_alive():
+            child.kill()
+        child.join()
+        receive.close()
+    if kind != "ok":
+        raise RuntimeError(value)
+    return value
+
+
+def _run_coacd(
+    vertices: np.ndarray, faces: np.ndarray, name: str, timeout: float | None = None
+) -> list[np.ndarray]:
+    """CoACD with :data:`COACD_SETTINGS`; if it fails or crashes, once more with its
+    manifold preprocessing (remeshing) switched on; ``timeout`` [s] for both together."""
+    import time
 
     args = (np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64))
     problems = []
     found: list[np.ndarray] = []
+    end = None if timeout is None else time.monotonic() + timeout
     for settings in (COACD_SETTINGS, {**COACD_SETTINGS, "preprocess_mode": "on"}):
-        # fork: a child that does not import the caller's main script again (spawn would,
-        # and a script without a main guard would run twice)
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-        with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
-            try:
-                found = pool.submit(_coacd_parts, *args, settings).result()
-                break
-            except BrokenProcessPool:
-                problems.append(f"CoACD crashed (preprocess {settings['preprocess_mode']})")
-            except Exception as exc:  # CoACD raises plain RuntimeErrors
-                problems.append(f"{exc} (preprocess {settings['preprocess_mode']})")
+        left = None if end is None else max(end - time.monotonic(), 0.0)
+        try:
+            found = _in_child(*args, settings, left)
+            break
+        except TimeoutError:
+            assert timeout is not None
+            raise _TimedOut(
+                f"convex decomposition of {name} took longer than {timeout:g} s; "
+                "give it more time (MeshCache(timeout=...)) or use the BVH",
+                timeout,
+            ) from None
+        except RuntimeError as exc:
+            problems.append(f"{exc} (preprocess {settings['preprocess_mode']})")
     else:
         raise GeometryError(f"convex decomposition of {name} failed: {'; '.join(problems)}")
     parts = [

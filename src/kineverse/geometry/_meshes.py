@@ -25,11 +25,13 @@ class MeshCache:
     """Coal geometries by (file, scale, mode): a file is read once for all bodies using it.
 
     ``tolerance`` [m]: the largest 99th-percentile distance error of a decomposition that
-    ``"auto"`` accepts (2 mm by default).
+    ``"auto"`` accepts (2 mm by default); ``timeout`` [s]: how long CoACD may take per
+    mesh (``"auto"`` uses the BVH where it takes longer or fails; None: no limit).
     """
 
-    def __init__(self, *, tolerance: float = 0.002) -> None:
+    def __init__(self, *, tolerance: float = 0.002, timeout: float | None = 120.0) -> None:
         self.tolerance = tolerance
+        self.timeout = timeout
         self._raw: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._geometries: dict[tuple[str, tuple[float, ...], str], list[Any]] = {}
         self._decompositions: dict[tuple[str, tuple[float, ...]], Decomposition] = {}
@@ -72,14 +74,20 @@ class MeshCache:
         found = self._decompositions.get(key)
         if found is None:
             vertices, faces = self._vertices(mesh)
-            found = self._decompositions[key] = decompose(vertices, faces, name=mesh.filename)
+            found = decompose(vertices, faces, name=mesh.filename, timeout=self.timeout)
+            self._decompositions[key] = found
         return found
 
     def chosen_mode(self, mesh: Mesh, mode: MeshMode) -> MeshMode:
-        """``mode``, with ``"auto"`` resolved for ``mesh``."""
+        """``mode``, with ``"auto"`` resolved for ``mesh`` (the BVH where the decomposition
+        is not accurate enough, fails or takes longer than :attr:`timeout`)."""
         if mode != "auto":
             return mode
-        accurate = self.decomposition(mesh).error_percentiles()["p99"] <= self.tolerance * 1e3
+        try:
+            decomposition = self.decomposition(mesh)
+        except GeometryError:
+            return "bvh"
+        accurate = decomposition.error_percentiles()["p99"] <= self.tolerance * 1e3
         return "decomposition" if accurate else "bvh"
 
     def _vertices(self, mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:

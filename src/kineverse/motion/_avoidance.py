@@ -19,6 +19,7 @@ never changes and DAQP warm-starts.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,7 @@ from ..errors import KineverseError
 from ..model import Constraint, Path, PathLike
 from ._qp import _BIG, SoftConstraint
 
-__all__ = ["CollisionAvoidance"]
+__all__ = ["AvoidanceOptions", "CollisionAvoidance"]
 
 
 class CollisionAvoidance:
@@ -132,6 +133,7 @@ class CollisionAvoidance:
                 self.soft.append(SoftConstraint(row_name, lower, _BIG, expr, weight))
         #: The pairs in the rows of the last :meth:`parameter_values` call, nearest first.
         self.pairs: list[Any] = []
+        self._memory: dict[tuple[Path, Path], list[_Witness]] = {}
         self._values = np.zeros(len(self.parameters))
 
     def _relevant(self, cp: Any) -> bool:
@@ -140,20 +142,48 @@ class CollisionAvoidance:
             return False
         return (a in self.bodies and b in self.others) or (b in self.bodies and a in self.others)
 
+    #: How many recent witness point pairs per body pair get a row.
+    WITNESSES = 3
+
     def parameter_values(self, state: Mapping[km.Symbol, float], dt: float) -> np.ndarray:
         """The rows' parameters for the scene's current configuration (call
         ``scene.update(state)`` first) and the step ``dt`` [s]: per row the coefficients
         g (one per controlled velocity) and the lower bound ξ·(d_min − d)/Δt (capped at
-        ``max_speed``); rows without a pair are inactive (g = 0, lower = −∞)."""
+        ``max_speed``); rows without a pair are inactive (g = 0, lower = −∞).
+
+        Each pair gets a row for its witness points, and one for each other witness
+        point pair it had in recent cycles (up to :attr:`WITNESSES` in all; "other":
+        more than 1 mm apart on a body), carried with the bodies, at their separation
+        along the carried normal: where the closest feature switches back and forth, as
+        when a finger's face slides parallel to a drawer's bottom and the witness jumps
+        between its corners, every corner stays constrained. The nearest rows fill
+        :attr:`max_rows`."""
         found = self.scene.pairs_within(
             self.query_distance,
             between=self._between,
             ignore_rules=self.ignore_rules,
             bodies=self.bodies,
         )
-        pairs = [cp for cp in found if self._relevant(cp)][: self.max_rows]
-        self.pairs = pairs
-        n_u, k = len(self.controlled), len(pairs)
+        pairs = [cp for cp in found if self._relevant(cp)]
+        rows = [(c.body_a, c.body_b, c.distance, c.local_a, c.local_b, c.normal) for c in pairs]
+        memory: dict[tuple[Path, Path], list[_Witness]] = {}
+        for cp in pairs:
+            key = (cp.body_a, cp.body_b)
+            T_a, T_b = self.scene.pose(cp.body_a), self.scene.pose(cp.body_b)
+            kept = memory[key] = [(cp.local_a, cp.local_b, cp.normal @ T_a[:3, :3])]
+            for la, lb, normal_a in self._memory.get(key, ()):
+                if any(_same_witness(la, lb, w) for w in kept):
+                    continue
+                kept.append((la, lb, normal_a))
+                normal = T_a[:3, :3] @ normal_a
+                gap = (T_a[:3, :3] @ la + T_a[:3, 3]) - (T_b[:3, :3] @ lb + T_b[:3, 3])
+                rows.append((cp.body_a, cp.body_b, float(normal @ gap), la, lb, normal))
+            del kept[self.WITNESSES :]
+        rows.sort(key=lambda row: row[2])
+        rows = rows[: self.max_rows]
+        self._memory = memory
+        self.pairs = pairs[: self.max_rows]
+        n_u, k = len(self.controlled), len(rows)
         values = self._values.reshape(self.max_rows, n_u + 1)
         values[:, :n_u] = 0.0
         values[:, n_u] = -_BIG
@@ -163,25 +193,74 @@ class CollisionAvoidance:
         if self._jacobians is not None:
             x = np.array([state.get(s, 0.0) for s in self.state_symbols])
             J = np.asarray(self._jacobians(x)["J"]).reshape(len(self._movers), 4, 4, n_u)[:, :3]
-        normal = np.array([cp.normal for cp in pairs])
+        normal = np.array([row[5] for row in rows])
         g = np.zeros((k, n_u))
-        for side, sign in (("a", 1.0), ("b", -1.0)):
-            index = np.array(
-                [self._mover_index.get(getattr(cp, f"body_{side}"), -1) for cp in pairs]
-            )
+        for side, sign in ((0, 1.0), (1, -1.0)):
+            index = np.array([self._mover_index.get(row[side], -1) for row in rows])
             moving = index >= 0
             if J is None or not moving.any():
                 continue
-            local = np.array([getattr(cp, f"local_{side}") for cp in pairs])[moving]
+            local = np.array([row[3 + side] for row in rows])[moving]
             homogeneous = np.concatenate([local, np.ones((len(local), 1))], axis=1)
             J_point = np.einsum("krcu,kc->kru", J[index[moving]], homogeneous)  # 3 × n_u
             g[moving] += sign * np.einsum("kr,kru->ku", normal[moving], J_point)
-        distance = np.array([cp.distance for cp in pairs])
+        distance = np.array([row[2] for row in rows])
         lower = np.minimum(self.gain * (self.d_min - distance) / dt, self.max_speed)
         stuck = np.abs(g).max(axis=1) < 1e-12  # no controlled velocity moves the pair
         values[:k, :n_u] = g
         values[:k, n_u] = np.where(stuck, -_BIG, lower)
         return self._values.copy()
+
+
+@dataclass(frozen=True)
+class AvoidanceOptions:
+    """Collision avoidance for a controller that builds its own QP (``PushingController(
+    avoid=...)``): the robot bodies (default: all the robot's links) keep ``d_min`` from
+    every body below ``against``; the other fields are :class:`CollisionAvoidance`'s.
+    ``contact_link``: also rows for the controller's contact link (off by default: it must
+    reach the object, and closing a drawer takes it flush with the cabinet's front)."""
+
+    against: PathLike | tuple[PathLike, ...]
+    bodies: PathLike | tuple[PathLike, ...] | None = None
+    d_min: float = 0.02
+    query_distance: float = 0.1
+    max_rows: int = 16
+    weight: float | None = None
+    gain: float = 0.5
+    max_speed: float = 0.1
+    contact_link: bool = False
+    ignore: tuple[PathLike, ...] = ()
+
+    def rows(
+        self,
+        scene: Any,
+        controlled: Sequence[km.Symbol],
+        robot: PathLike,
+        ignore: Iterable[PathLike] = (),
+    ) -> CollisionAvoidance:
+        """The rows for ``controlled`` velocities (``robot``: the default bodies'
+        prefix; ``ignore``: more bodies without rows, e.g. the pushed part)."""
+        return CollisionAvoidance(
+            scene,
+            controlled,
+            self.bodies if self.bodies is not None else robot,
+            d_min=self.d_min,
+            query_distance=self.query_distance,
+            max_rows=self.max_rows,
+            weight=self.weight,
+            gain=self.gain,
+            max_speed=self.max_speed,
+            ignore=(*self.ignore, *ignore),
+            against=self.against,
+            name="pushing_avoidance",
+        )
+
+
+_Witness = tuple[np.ndarray, np.ndarray, np.ndarray]  # l_a, l_b, normal in a's frame
+
+
+def _same_witness(la: np.ndarray, lb: np.ndarray, other: _Witness) -> bool:
+    return max(np.abs(la - other[0]).max(), np.abs(lb - other[1]).max()) <= 1e-3
 
 
 def _prefixes(paths: Iterable[PathLike] | PathLike) -> list[Path]:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,10 +16,11 @@ from .. import math as km
 from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, bodies_moving_with, frame_symbols
 from ..model import Model, Path, PathLike
+from ._avoidance import AvoidanceOptions
 from ._contact import Navigation, contact_model, rate, surface_shift
 from ._integrator import Integrator
 from ._limits import position_limits
-from ._pushing_problem import robot_problem
+from ._pushing_problem import PushResult, robot_problem
 from ._qp import QPController, SoftConstraint
 
 __all__ = ["PushResult", "PushingController"]
@@ -61,6 +61,11 @@ class PushingController:
             the target is moved along the closing direction until the link is on its
             surface (at most ``max_correction``). Without it a lagging estimate keeps
             the robot off the real object and the push crawls.
+        avoid: collision-avoidance rows (:class:`~kineverse.motion.AvoidanceOptions`):
+            the robot's links keep ``d_min`` from the bodies below ``avoid.against``
+            (e.g. ``"kitchen"``) except the pushed part's bodies (and the contact link,
+            unless ``avoid.contact_link``); default None: no rows. :attr:`avoidance`
+            holds the rows (its ``pairs`` are the last cycle's).
     """
 
     def __init__(
@@ -92,6 +97,7 @@ class PushingController:
         reach_integral_in_contact: bool = False,
         contact_correction: bool = False,
         max_correction: float = 0.05,
+        avoid: AvoidanceOptions | None = None,
         solver: str = "daqp",
         backend: Any = "c",
         dt: float = 0.1,
@@ -158,6 +164,12 @@ class PushingController:
             soft.append(SoftConstraint("look_at", -gaze, -gaze, rate(gaze, u), weight=1.0))
             terms["gaze"] = gaze
         self.parameters = (*self.contact.parameters, i_reach, i_close)
+        self.avoidance = None
+        if avoid is not None:
+            ignored = self.bodies if avoid.contact_link else [*self.bodies, self.contact_link]
+            self.avoidance = avoid.rows(scene, u, robot, ignored)
+            constraints.update(self.avoidance.constraints)
+            soft.extend(self.avoidance.soft)
         self.qp = QPController(
             self.controlled,
             constraints,
@@ -165,7 +177,7 @@ class PushingController:
             dt=dt,
             solver=solver,
             backend=backend,
-            parameters=self.parameters,
+            parameters=(*self.parameters, *(self.avoidance.parameters if self.avoidance else ())),
         )
         self._term_names = list(terms)
         self._terms = km.compile(
@@ -181,6 +193,8 @@ class PushingController:
         self.last_correction = 0.0
         self._bounds = position_limits(model, [target]).get(target.dof, (-np.inf, np.inf))
         involved = [self.contact_link, *self.bodies]
+        if self.avoidance is not None:  # and every other body the rows may see
+            involved += sorted((self.avoidance.bodies | self.avoidance.others) - set(involved))
         syms: set[km.Symbol] = set()
         for b in involved:
             syms |= frame_symbols(model, b)
@@ -228,6 +242,7 @@ class PushingController:
                 x, self.last_correction = x + shift, shift
                 cp = self._closest(state)
         self.last_contact = cp
+        rows = () if self.avoidance is None else self.avoidance.parameter_values(state, dt)
         self.last_geometry_seconds = time.perf_counter() - start
         touching = self.last_terms.get("in_contact", 0.0) > 0.5
         normal = cp.normal
@@ -242,7 +257,8 @@ class PushingController:
         values = [state.get(s, 0.0) for s in self.qp.state_symbols]
         terms = self._terms(np.concatenate([values, self._params]))
         self.last_terms = dict(zip(self._term_names, np.ravel(terms).tolist(), strict=True))
-        command = self.qp.solve(state, parameters=self._params, dt=dt)
+        params = self._params if self.avoidance is None else np.concatenate([self._params, rows])
+        command = self.qp.solve(state, parameters=params, dt=dt)
         if self.reach_integral_in_contact or self.last_terms["in_contact"] < 0.5:
             self._params[n] += self.last_terms["navigation"] * dt
         else:  # anti-windup: in contact the approach is done
@@ -316,17 +332,3 @@ class PushingController:
         return PushResult(
             len(times), current, reason, np.array(times), np.array(geometry), self.closed(current)
         )
-
-
-@dataclass(frozen=True)
-class PushResult:
-    """How a push ended: solves run, the final state, why it stopped, each iteration's
-    wall time [s] (geometry, matrices, solve, integration) and its geometry part, and
-    whether it closed."""
-
-    iterations: int
-    state: dict[km.Symbol, float]
-    reason: str
-    seconds: np.ndarray
-    geometry_seconds: np.ndarray
-    closed: bool

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from .. import math as km
 from ..errors import KineverseError
@@ -12,7 +15,7 @@ from ..kinematics import DiffDriveJoint, OmniBaseJoint, frame_symbols, frames
 from ..model import Constraint, Model, PathLike
 from ._qp import ControlledValue
 
-__all__ = ["robot_problem"]
+__all__ = ["PushResult", "robot_problem"]
 
 
 def _polygon(base: OmniBaseJoint, sides: int = 8) -> dict[str, Constraint]:
@@ -79,3 +82,17 @@ def robot_problem(
         for s in ordered
     ] + [ControlledValue(w, weight=wheel_weight) for w in wheels]
     return controlled, constraints, rules
+
+
+@dataclass(frozen=True)
+class PushResult:
+    """How a push ended: solves run, the final state, why it stopped, each iteration's
+    wall time [s] (geometry, matrices, solve, integration) and its geometry part, and
+    whether it closed."""
+
+    iterations: int
+    state: dict[km.Symbol, float]
+    reason: str
+    seconds: np.ndarray
+    geometry_seconds: np.ndarray
+    closed: bool
