@@ -9,11 +9,20 @@ exact result) and with nothing moved (``_unchanged``). Medians.
 "Relevant" pairs (``relevant_*``): the same queries honouring the default collision rules
 plus the PR2's generated rules (``collision_rules(model, "pr2", samples=1000)``), in a
 scene whose kitchen meshes are convex decompositions where their measured error allows
-(``mesh_modes={"kitchen": "auto"}``, p99 ≤ 2 mm, else BVH); the peer is coal's own
-distance calls for the same object pairs. ``decomposition_error_mm``: |d_parts − d_mesh|
-over the query points of every kitchen mesh decomposed by "auto" (pooled);
+(``mesh_modes={"kitchen": "auto"}``: p99 ≤ 2 mm, else — or where CoACD takes longer than
+``--decompose-timeout`` — the BVH); the ``_bvh`` keys are the same with every kitchen mesh
+a BVH. The peer (``coal_floor_relevant*``) is coal's own distance calls, in a bare loop,
+for the object pairs a box-culled query asks (the candidate body pairs' convex parts
+whose world boxes are within 0.3 m), timed on the same states, alternately before and
+after the query (neither gets the other's warm caches every time);
+``relevant_coal_calls``: how many calls the query itself made (its branch and bound
+skips parts that cannot be nearer than the pair's best).
+``decomposition_error_mm``: |d_parts − d_mesh| over the query points of every kitchen mesh
+decomposed by "auto" (pooled);
 ``avoidance_iteration_us``: one cycle of the PR2 reaching into the open drawer with
-collision-avoidance rows (poses, rows, QP solve; ``kineverse.demos.drawer_reach``).
+collision-avoidance rows (poses, rows, QP solve; ``kineverse.demos.drawer_reach``), the
+kitchen "auto" as above (``_bvh``: as BVHs); ``avoidance_min_distance_mm``: the smallest
+exact arm–kitchen distance over the reach (d_min = 20 mm).
 The first run decomposes the kitchen (minutes; cached on disk afterwards).
 
 Run: ``python bench/geometry_bench.py [--json]``
@@ -34,12 +43,25 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import kineverse.math as km
-from _timing import median_time
 from fk_bench import ROBOTS
 from kineverse.demos import drawer_reach
 from kineverse.geometry import CollisionScene, MeshCache, collision_rules
 from kineverse.kinematics import Mesh, SetCollisionRules, load_urdf
 from kineverse.model import Model, Set
+
+#: The clock of every timing: wall time, or the thread's CPU time with ``--cpu``.
+CLOCK = [time.perf_counter]
+
+
+def median_time(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
+    """Median time of ``fn()`` over ``repeat`` runs [s] on :data:`CLOCK`."""
+    clock = CLOCK[0]
+    times = []
+    for _ in range(repeat):
+        start = clock()
+        fn()
+        times.append(clock() - start)
+    return statistics.median(times)
 
 
 def main() -> None:
@@ -47,12 +69,21 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print only the JSON object")
     parser.add_argument("--repeat", type=int, default=20)
     parser.add_argument(
-        "--decomposed",
+        "--decompose-timeout",
+        type=float,
+        default=120.0,
+        help="seconds CoACD may take per kitchen mesh not yet decomposed (the first run "
+        "decomposes them, minutes; cached on disk afterwards); slower ones use the BVH",
+    )
+    parser.add_argument(
+        "--cpu",
         action="store_true",
-        help="also the relevant pairs with the kitchen decomposed ('auto'; decomposes every "
-        "kitchen mesh not yet cached: many minutes the first time)",
+        help="time with the thread's CPU time instead of wall time (on a loaded machine: the "
+        "work itself, without the waits for a core)",
     )
     args = parser.parse_args()
+    if args.cpu:
+        CLOCK[0] = time.thread_time
 
     model = Model()
     with warnings.catch_warnings():
@@ -117,7 +148,7 @@ def main() -> None:
     coal_only = statistics.median(coal_loop(s) for s in states) * 1e3
     # ... and for the pairs with a robot body (what moves when only the robot moves)
     coal_robot = statistics.median(coal_loop(s, True) for s in states) * 1e3
-    relevant = relevant_figures(model, states, robot, args.decomposed)
+    relevant = relevant_figures(model, states, robot, args.decompose_timeout)
     report = {
         "bodies": len(scene.bodies),
         "build_s": build,
@@ -137,30 +168,26 @@ def main() -> None:
     print(json.dumps(report) if args.json else json.dumps(report, indent=2))
 
 
-def relevant_figures(model: Model, states: np.ndarray, robot: np.ndarray, decomposed: bool) -> dict:
+def relevant_figures(model: Model, states: np.ndarray, robot: np.ndarray, timeout: float) -> dict:
     """The relevant-pairs, decomposition and avoidance figures (see the module doc)."""
     start = time.perf_counter()
     rules = collision_rules(model, "pr2", samples=1000)
     rules_s = time.perf_counter() - start
     model.append("collision rules pr2", SetCollisionRules("pr2", rules))
     out = {"collision_rules_s": rules_s, "collision_rules_disabled": rules.counts()}
-    cache = MeshCache()
-    out.update(relevant_timings(CollisionScene(model, cache=cache), states, robot, ""))
-    if decomposed:
-        scene = CollisionScene(model, mesh_modes={"kitchen": "auto"}, cache=cache)
-        out.update(relevant_timings(scene, states, robot, "_decomposed"))
+    cache = MeshCache(timeout=timeout)
+    scene = CollisionScene(model, mesh_modes={"kitchen": "auto"}, cache=cache, on_error="warn")
+    out.update(relevant_timings(scene, states, robot, ""))
+    out.update(relevant_timings(CollisionScene(model, cache=cache), states, robot, "_bvh"))
     meshes = {
         (shape.geometry.filename, shape.geometry.scale)
         for body, link in model.get("kitchen").links.items()
         for shape in link.collisions
         if isinstance(shape.geometry, Mesh)
     }
-    errors, decomposed_count, measured = [], 0, 0
+    errors, decomposed_count = [], 0
     for filename, scale in sorted(meshes):
         mesh = Mesh(filename, scale=scale)
-        if not decomposed and not cached(mesh):
-            continue  # not decomposed yet: only with --decomposed
-        measured += 1
         if cache.chosen_mode(mesh, "auto") == "decomposition":
             decomposed_count += 1
             errors.append(cache.decomposition(mesh).errors)
@@ -170,56 +197,56 @@ def relevant_figures(model: Model, states: np.ndarray, robot: np.ndarray, decomp
         "p99": float(np.percentile(error_mm, 99)),
         "max": float(error_mm.max()),
     }
-    out["decomposed_meshes"] = (
-        f"{decomposed_count} of {measured} measured (of {len(meshes)} kitchen meshes)"
-    )
-    reach_model, reach_scene, reach_state = drawer_reach.world()
-    run_ = drawer_reach.reach(reach_model, reach_scene, reach_state, iterations=200)
-    out["avoidance_iteration_us"] = float(np.median(run_["cycle_us"]))
-    out["avoidance_min_distance_mm"] = float(min(run_["min_distance"]) * 1e3)
+    out["decomposed_meshes"] = f"{decomposed_count} of {len(meshes)} kitchen meshes"
+    for suffix, mode in (("", "auto"), ("_bvh", "bvh")):
+        reach = drawer_reach.world(mesh_modes={"kitchen": mode})
+        run_ = drawer_reach.reach(*reach, iterations=200, clock=CLOCK[0])
+        out[f"avoidance_iteration{suffix}_us"] = float(np.median(run_["cycle_us"]))
+        out[f"avoidance_min_distance{suffix}_mm"] = float(min(run_["min_distance"]) * 1e3)
     return out
-
-
-def cached(mesh: Mesh) -> bool:
-    from kineverse.geometry._decompose import _cache_file
-    from kineverse.geometry._meshes import _load
-
-    vertices, faces = _load(mesh.filename)
-    return _cache_file(vertices * np.asarray(mesh.scale), faces).exists()
 
 
 def relevant_timings(
     scene: CollisionScene, states: np.ndarray, robot: np.ndarray, suffix: str
 ) -> dict:
     """Relevant pairs < 0.3 m after everything / the robot moved, and coal's own calls
-    for the same object pairs after everything moved."""
-    moved = []
-    for state in states:
-        scene.update(state)
-        moved.append(median_time(lambda: scene.pairs_within(0.3), 1))
-    robot_moved = []
-    for state in states[1:]:
-        scene.update(np.where(robot, state, states[0]))
-        robot_moved.append(median_time(lambda: scene.pairs_within(0.3), 1))
-    floor = []
+    for the same object pairs on the same states (alternately before and after)."""
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     request.enable_signed_distance = True
-    for state in states:
-        scene.update(state)
-        pairs = object_pairs(scene, 0.3)
 
-        def run(pairs=pairs) -> None:
+    def floor(pairs: list) -> float:
+        def run() -> None:
             for oa, ob in pairs:
                 result.clear()
                 coal.distance(oa, ob, request, result)
 
-        floor.append(median_time(run, 1))
+        return median_time(run, 1)
+
+    timings: dict[str, list[float]] = {"moved": [], "robot": [], "floor": [], "floor_robot": []}
+    calls = []
+    for n, state in enumerate(states):
+        for kind, moved in (("moved", state), ("robot", np.where(robot, state, states[0]))):
+            if kind == "robot" and n == 0:
+                continue
+            scene.update(moved)
+            pairs = object_pairs(scene, 0.3)
+            peer = "floor" if kind == "moved" else "floor_robot"
+            if n % 2:
+                timings[peer].append(floor(pairs))
+            timings[kind].append(median_time(lambda: scene.pairs_within(0.3), 1))
+            if kind == "robot":
+                calls.append(scene._queries.calls)
+            if not n % 2:
+                timings[peer].append(floor(pairs))
+    ms = {k: statistics.median(v) * 1e3 for k, v in timings.items()}
     return {
-        f"relevant_pairs_within_0_3m{suffix}_ms": statistics.median(moved) * 1e3,
-        f"relevant_pairs_within_0_3m_robot_moved{suffix}_ms": statistics.median(robot_moved) * 1e3,
+        f"relevant_pairs_within_0_3m{suffix}_ms": ms["moved"],
+        f"relevant_pairs_within_0_3m_robot_moved{suffix}_ms": ms["robot"],
         f"relevant_pairs{suffix}": len(scene.pairs_within(0.3)),
-        f"coal_floor_relevant{suffix}_ms": statistics.median(floor) * 1e3,
+        f"coal_floor_relevant{suffix}_ms": ms["floor"],
+        f"coal_floor_relevant_robot_moved{suffix}_ms": ms["floor_robot"],
         f"relevant_object_pairs{suffix}": len(object_pairs(scene, 0.3)),
+        f"relevant_coal_calls_robot_moved{suffix}": int(statistics.median(calls)),
     }
 
 

@@ -19,6 +19,14 @@ def add_demo(demos: Any) -> None:
     )
     p.add_argument("--out", default="drawer_reach.png", help="the plot (default: %(default)s)")
     p.add_argument("--iterations", type=int, default=300, help="QP cycles (default: %(default)s)")
+    p.add_argument(
+        "--kitchen-mode",
+        choices=("bvh", "auto"),
+        default="bvh",
+        help="the kitchen's meshes: exact triangle BVHs, or 'auto': their convex decomposition "
+        "where it is within 2 mm (faster queries; the first run decomposes the kitchen, "
+        "minutes, cached on disk) (default: %(default)s)",
+    )
     p.set_defaults(run=run)
 
 
@@ -28,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
     if args.iterations < 1:
         print("--iterations must be at least 1", file=sys.stderr)
         return 2
-    summary = drawer_reach.main(args.out, iterations=args.iterations)
+    mode = args.kitchen_mode
+    summary = drawer_reach.main(args.out, iterations=args.iterations, kitchen_mode=mode)
     print(json.dumps(summary))
     print(f"wrote {summary['figure']}", file=sys.stderr)
     return 0

@@ -4,7 +4,8 @@ A QP drives the right gripper's tool frame to a point inside the opened
 ``sink_area_left_upper_drawer_main`` (opened 0.4 m), with collision-avoidance rows
 (:class:`kineverse.motion.CollisionAvoidance`) keeping every right-arm link at least
 ``d_min`` from the kitchen. Every cycle the smallest exact distance between the arm and
-the kitchen (robot hulls against the kitchen's triangle BVHs) is recorded; the same reach
+the kitchen (robot hulls against the kitchen's triangle BVHs, or its convex parts with
+``mesh_modes={"kitchen": "auto"}``) is recorded; the same reach
 without the rows is the control run. ``main()`` writes a plot of both.
 """
 
@@ -87,10 +88,11 @@ def reach(
     dt: float = 0.05,
     iterations: int = 300,
     max_rows: int = 16,
+    clock: Any = time.perf_counter,
 ) -> dict[str, Any]:
     """Run the reach; returns per cycle the smallest arm–kitchen distance (exact queries
     of the scene's geometry), the remaining distance to the goal, and the time of a cycle
-    (poses, avoidance rows, matrices, solve) in µs."""
+    (poses, avoidance rows, matrices, solve) in µs on ``clock``."""
     from ..motion import CollisionAvoidance, QPController, SoftConstraint, collect_problem
 
     state = dict(state)
@@ -126,11 +128,11 @@ def reach(
     arm_bodies = [f"pr2/links/{n}" for n in _arm_links(model)]
     distances, remaining, cycle_us = [], [], []
     for _ in range(iterations):
-        start = time.perf_counter()  # a cycle: poses, rows, solve
+        start = clock()  # a cycle: poses, rows, solve
         scene.update(state)
         params = rows.parameter_values(state, dt) if rows else None
         u = qp.solve(state, parameters=params, dt=dt)
-        cycle_us.append((time.perf_counter() - start) * 1e6)
+        cycle_us.append((clock() - start) * 1e6)
         distances.append(_arm_clearance(scene, arm_bodies))
         for s, v in u.items():
             state[s.integral()] = state.get(s.integral(), 0.0) + v * dt
@@ -161,14 +163,17 @@ def _arm_clearance(scene: Any, arm: list[str]) -> float:
     return min(near, default=0.3)
 
 
-def main(out: str | FilePath = "drawer_reach.png", *, iterations: int = 300) -> dict:
-    """Reach with and without avoidance rows, plot the clearance, return a summary."""
+def main(
+    out: str | FilePath = "drawer_reach.png", *, iterations: int = 300, kitchen_mode: str = "bvh"
+) -> dict:
+    """Reach with and without avoidance rows, plot the clearance, return a summary
+    (``kitchen_mode``: the kitchen's mesh mode, ``"bvh"`` or ``"auto"``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    model, scene, state = world()
+    model, scene, state = world(mesh_modes={"kitchen": kitchen_mode})
     runs = {
         name: reach(model, scene, state, avoid=avoid, iterations=iterations)
         for name, avoid in (("with avoidance", True), ("without", False))

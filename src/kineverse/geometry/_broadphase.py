@@ -64,21 +64,21 @@ class Index:
         self.stamps = stamps
         entries = self.entries
         self.T[moved] = np.stack([entries[i].T_world_body for i in moved.tolist()])
-        o = np.nonzero(np.isin(self.owner, moved))[0] if len(moved) < len(stamps) else None
-        owner = self.owner if o is None else self.owner[o]
-        T_shape = self.T_shape if o is None else self.T_shape[o]
-        centre = self.centre if o is None else self.centre[o]
-        half = self.half if o is None else self.half[o]
-        T_body = self.T[owner]
-        R = np.einsum("kij,kjl->kil", T_body[:, :3, :3], T_shape[:, :3, :3])
-        t = np.einsum("kij,kj->ki", T_body[:, :3, :3], T_shape[:, :3, 3]) + T_body[:, :3, 3]
-        where = slice(None) if o is None else o
-        self.boxes.centre[where] = np.einsum("kij,kj->ki", R, centre) + t
-        self.boxes.half[where] = np.einsum("kij,kj->ki", np.abs(R), half)
-        if len(owner):
-            lo, hi = self.boxes.centre - self.boxes.half, self.boxes.centre + self.boxes.half
-            self.lo = np.minimum.reduceat(lo, self.layout.starts)  # per body, over its shapes
-            self.hi = np.maximum.reduceat(hi, self.layout.starts)
+        mask = np.zeros(len(stamps), dtype=bool)
+        mask[moved] = True
+        o = np.nonzero(mask[self.owner])[0]  # their objects, body after body
+        if not len(o):
+            return
+        T_body = self.T[self.owner[o]]
+        R = np.einsum("kij,kjl->kil", T_body[:, :3, :3], self.T_shape[o, :3, :3])
+        t = np.einsum("kij,kj->ki", T_body[:, :3, :3], self.T_shape[o, :3, 3]) + T_body[:, :3, 3]
+        centre = np.einsum("kij,kj->ki", R, self.centre[o]) + t
+        half = np.einsum("kij,kj->ki", np.abs(R), self.half[o])
+        self.boxes.centre[o], self.boxes.half[o] = centre, half
+        counts = self.layout.counts[moved]
+        starts = np.cumsum(counts) - counts
+        self.lo[moved] = np.minimum.reduceat(centre - half, starts)  # per body, over its shapes
+        self.hi[moved] = np.maximum.reduceat(centre + half, starts)
 
     def near(
         self, distance: float, key: tuple, allowed: Callable[[], np.ndarray]

@@ -40,10 +40,14 @@ def object_pairs(
     boxes' and the spheres' distance; 0 without ``boxes``)."""
     ca, cb = layout.counts[ii], layout.counts[jj]
     sizes = ca * cb
-    k = np.repeat(np.arange(len(ii)), sizes)
-    r = np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)
-    oa = layout.starts[ii][k] + r // cb[k]
-    ob = layout.starts[jj][k] + r % cb[k]
+    if int(sizes.max(initial=1)) == 1:  # one object per body: no expansion
+        k = np.arange(len(ii))
+        oa, ob = layout.starts[ii], layout.starts[jj]
+    else:
+        k = np.repeat(np.arange(len(ii)), sizes)
+        r = np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+        oa = layout.starts[ii][k] + r // cb[k]
+        ob = layout.starts[jj][k] + r % cb[k]
     if boxes is None:
         return oa, ob, k, np.zeros(len(k))
     offset = boxes.centre[oa] - boxes.centre[ob]
@@ -92,7 +96,8 @@ class PairQueries:
         second: list[Any] = [None] * n
         touching: list[Any] = [None] * n  # coal's normal where the points do not give one
         calls = 0
-        order = np.argsort(bound, kind="stable")
+        near = np.nonzero(bound < within)[0]  # the others cannot be closer than within
+        order = near[np.argsort(bound[near], kind="stable")]
         for a, b, kk, low in zip(
             oa[order].tolist(),
             ob[order].tolist(),
@@ -100,8 +105,6 @@ class PairQueries:
             bound[order].tolist(),
             strict=True,
         ):
-            if low >= within:
-                break  # sorted: no later object pair can be closer
             if low >= best[kk] and low > 0:  # a bound of 0 does not bound a penetration
                 continue
             res.clear()
@@ -171,6 +174,7 @@ class PairQueries:
             local = np.empty((len(m), 3, 3))  # local_a, local_b, normal in a's frame
             dist[same], local[same] = records.dist[slot[m][same]], records.local[slot[m][same]]
             exact = np.ones(len(m), dtype=bool)
+            world = np.empty((len(m), 3, 3))  # point_a, point_b, normal
             f = np.nonzero(~same)[0]
             if len(f):
                 d, pa, pb, normal, exact[f] = self.exact(layout, im[f], jm[f], boxes, distance)
@@ -178,10 +182,12 @@ class PairQueries:
                 local[f, 0] = np.einsum("kji,kj->ki", Ra[f], pa - ta[f])  # R_aᵀ (p − t_a)
                 local[f, 1] = np.einsum("kji,kj->ki", Rb[f], pb - tb[f])
                 local[f, 2] = np.einsum("kji,kj->ki", Ra[f], normal)
-            world = np.empty((len(m), 3, 3))  # point_a, point_b, normal
-            world[:, 0] = np.einsum("kij,kj->ki", Ra, local[:, 0]) + ta
-            world[:, 1] = np.einsum("kij,kj->ki", Rb, local[:, 1]) + tb
-            world[:, 2] = np.einsum("kij,kj->ki", Ra, local[:, 2])
+                world[f, 0], world[f, 1], world[f, 2] = pa, pb, normal
+            c = np.nonzero(same)[0]
+            if len(c):  # carried along: the bodies' frames to the world
+                world[c, 0] = np.einsum("kij,kj->ki", Ra[c], local[c, 0]) + ta[c]
+                world[c, 1] = np.einsum("kij,kj->ki", Rb[c], local[c, 1]) + tb[c]
+                world[c, 2] = np.einsum("kij,kj->ki", Ra[c], local[c, 2])
             new = records.store(
                 im,
                 jm,

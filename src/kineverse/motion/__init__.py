@@ -2,8 +2,8 @@
 the configuration tracker, the pushing contact model and controller (docs/design.md §5).
 Needs daqp (and matplotlib for plots; coal for pushing)."""
 
-from ._avoidance import AvoidanceOptions as AvoidanceOptions
 from ._avoidance import CollisionAvoidance as CollisionAvoidance
+from ._avoidance_options import AvoidanceOptions as AvoidanceOptions
 from ._contact import ContactModel as ContactModel
 from ._contact import contact_model as contact_model
 from ._contact import rate as rate

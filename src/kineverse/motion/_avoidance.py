@@ -19,7 +19,6 @@ never changes and DAQP warm-starts.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -29,7 +28,7 @@ from ..errors import KineverseError
 from ..model import Constraint, Path, PathLike
 from ._qp import _BIG, SoftConstraint
 
-__all__ = ["AvoidanceOptions", "CollisionAvoidance"]
+__all__ = ["CollisionAvoidance"]
 
 
 class CollisionAvoidance:
@@ -165,102 +164,89 @@ class CollisionAvoidance:
             bodies=self.bodies,
         )
         pairs = [cp for cp in found if self._relevant(cp)]
-        rows = [(c.body_a, c.body_b, c.distance, c.local_a, c.local_b, c.normal) for c in pairs]
-        memory: dict[tuple[Path, Path], list[_Witness]] = {}
-        for cp in pairs:
-            key = (cp.body_a, cp.body_b)
-            T_a, T_b = self.scene.pose(cp.body_a), self.scene.pose(cp.body_b)
-            kept = memory[key] = [(cp.local_a, cp.local_b, cp.normal @ T_a[:3, :3])]
-            for la, lb, normal_a in self._memory.get(key, ()):
-                if any(_same_witness(la, lb, w) for w in kept):
-                    continue
-                kept.append((la, lb, normal_a))
-                normal = T_a[:3, :3] @ normal_a
-                gap = (T_a[:3, :3] @ la + T_a[:3, 3]) - (T_b[:3, :3] @ lb + T_b[:3, 3])
-                rows.append((cp.body_a, cp.body_b, float(normal @ gap), la, lb, normal))
-            del kept[self.WITNESSES :]
-        rows.sort(key=lambda row: row[2])
-        rows = rows[: self.max_rows]
-        self._memory = memory
         self.pairs = pairs[: self.max_rows]
-        n_u, k = len(self.controlled), len(rows)
+        n_u = len(self.controlled)
         values = self._values.reshape(self.max_rows, n_u + 1)
         values[:, :n_u] = 0.0
         values[:, n_u] = -_BIG
-        if not k:
+        if not pairs:
+            self._memory = {}
             return self._values.copy()
+        witness, distance = self._witnesses(pairs)
+        order = np.argsort(distance, kind="stable")[: self.max_rows]
+        pair, la, lb, normal = witness[0][order], *(w[order] for w in witness[1:])
+        distance = distance[order]
+        k = len(order)
         J = None
         if self._jacobians is not None:
             x = np.array([state.get(s, 0.0) for s in self.state_symbols])
             J = np.asarray(self._jacobians(x)["J"]).reshape(len(self._movers), 4, 4, n_u)[:, :3]
-        normal = np.array([row[5] for row in rows])
         g = np.zeros((k, n_u))
-        for side, sign in ((0, 1.0), (1, -1.0)):
-            index = np.array([self._mover_index.get(row[side], -1) for row in rows])
+        for bodies, local, sign in (("body_a", la, 1.0), ("body_b", lb, -1.0)):
+            index = np.array([self._mover_index.get(getattr(cp, bodies), -1) for cp in pairs])
+            index = index[pair]
             moving = index >= 0
             if J is None or not moving.any():
                 continue
-            local = np.array([row[3 + side] for row in rows])[moving]
-            homogeneous = np.concatenate([local, np.ones((len(local), 1))], axis=1)
+            homogeneous = np.concatenate([local[moving], np.ones((moving.sum(), 1))], axis=1)
             J_point = np.einsum("krcu,kc->kru", J[index[moving]], homogeneous)  # 3 × n_u
             g[moving] += sign * np.einsum("kr,kru->ku", normal[moving], J_point)
-        distance = np.array([row[2] for row in rows])
         lower = np.minimum(self.gain * (self.d_min - distance) / dt, self.max_speed)
         stuck = np.abs(g).max(axis=1) < 1e-12  # no controlled velocity moves the pair
         values[:k, :n_u] = g
         values[:k, n_u] = np.where(stuck, -_BIG, lower)
         return self._values.copy()
 
-
-@dataclass(frozen=True)
-class AvoidanceOptions:
-    """Collision avoidance for a controller that builds its own QP (``PushingController(
-    avoid=...)``): the robot bodies (default: all the robot's links) keep ``d_min`` from
-    every body below ``against``; the other fields are :class:`CollisionAvoidance`'s.
-    ``contact_link``: also rows for the controller's contact link (off by default: it must
-    reach the object, and closing a drawer takes it flush with the cabinet's front)."""
-
-    against: PathLike | tuple[PathLike, ...]
-    bodies: PathLike | tuple[PathLike, ...] | None = None
-    d_min: float = 0.02
-    query_distance: float = 0.1
-    max_rows: int = 16
-    weight: float | None = None
-    gain: float = 0.5
-    max_speed: float = 0.1
-    contact_link: bool = False
-    ignore: tuple[PathLike, ...] = ()
-
-    def rows(
-        self,
-        scene: Any,
-        controlled: Sequence[km.Symbol],
-        robot: PathLike,
-        ignore: Iterable[PathLike] = (),
-    ) -> CollisionAvoidance:
-        """The rows for ``controlled`` velocities (``robot``: the default bodies'
-        prefix; ``ignore``: more bodies without rows, e.g. the pushed part)."""
-        return CollisionAvoidance(
-            scene,
-            controlled,
-            self.bodies if self.bodies is not None else robot,
-            d_min=self.d_min,
-            query_distance=self.query_distance,
-            max_rows=self.max_rows,
-            weight=self.weight,
-            gain=self.gain,
-            max_speed=self.max_speed,
-            ignore=(*self.ignore, *ignore),
-            against=self.against,
-            name="pushing_avoidance",
+    def _witnesses(
+        self, pairs: list[Any]
+    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """The row candidates of ``pairs``: (pair index, l_a, l_b, world normal) and their
+        distances — each pair's witness points, then its remembered other ones (carried
+        with the bodies, measured along the carried normal); updates the memory."""
+        la = np.array([cp.local_a for cp in pairs])
+        lb = np.array([cp.local_b for cp in pairs])
+        normal = np.array([cp.normal for cp in pairs])
+        distance = np.array([cp.distance for cp in pairs])
+        T_a = np.stack([self.scene.pose(cp.body_a) for cp in pairs])
+        T_b = np.stack([self.scene.pose(cp.body_b) for cp in pairs])
+        normal_a = np.einsum("kji,kj->ki", T_a[:, :3, :3], normal)  # Rᵀ n
+        keys = [(cp.body_a, cp.body_b) for cp in pairs]
+        owner: list[int] = []
+        remembered: list[_Witness] = []
+        for k, key in enumerate(keys):
+            for w in self._memory.get(key, ()):
+                owner.append(k)
+                remembered.append(w)
+        pair = np.arange(len(pairs))
+        memory = {key: [(la[k], lb[k], normal_a[k])] for k, key in enumerate(keys)}
+        if not owner:
+            self._memory = memory
+            return (pair, la, lb, normal), distance
+        o = np.array(owner)
+        mla, mlb, mna = (np.array([w[i] for w in remembered]) for i in range(3))
+        other = np.maximum(np.abs(mla - la[o]).max(axis=1), np.abs(mlb - lb[o]).max(axis=1)) > 1e-3
+        o, mla, mlb, mna = o[other], mla[other], mlb[other], mna[other]
+        rank = np.arange(len(o)) - np.searchsorted(o, o)  # most recent first, per pair
+        keep = rank < self.WITNESSES - 1
+        o, mla, mlb, mna = o[keep], mla[keep], mlb[keep], mna[keep]
+        for k, a, b, n in zip(o.tolist(), mla, mlb, mna, strict=True):
+            memory[keys[k]].append((a, b, n))
+        self._memory = memory
+        Ra, Rb = T_a[o, :3, :3], T_b[o, :3, :3]
+        mn = np.einsum("kij,kj->ki", Ra, mna)
+        gap = np.einsum("kij,kj->ki", Ra, mla) + T_a[o, :3, 3]
+        gap -= np.einsum("kij,kj->ki", Rb, mlb) + T_b[o, :3, 3]
+        carried = np.einsum("ki,ki->k", mn, gap)
+        candidates = (
+            np.concatenate([pair, o]),
+            np.concatenate([la, mla]),
+            np.concatenate([lb, mlb]),
+            np.concatenate([normal, mn]),
         )
+        return candidates, np.concatenate([distance, carried])
 
 
 _Witness = tuple[np.ndarray, np.ndarray, np.ndarray]  # l_a, l_b, normal in a's frame
-
-
-def _same_witness(la: np.ndarray, lb: np.ndarray, other: _Witness) -> bool:
-    return max(np.abs(la - other[0]).max(), np.abs(lb - other[1]).max()) <= 1e-3
 
 
 def _prefixes(paths: Iterable[PathLike] | PathLike) -> list[Path]:

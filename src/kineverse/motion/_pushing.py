@@ -16,7 +16,7 @@ from .. import math as km
 from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, bodies_moving_with, frame_symbols
 from ..model import Model, Path, PathLike
-from ._avoidance import AvoidanceOptions
+from ._avoidance_options import AvoidanceOptions
 from ._contact import Navigation, contact_model, rate, surface_shift
 from ._integrator import Integrator
 from ._limits import position_limits
