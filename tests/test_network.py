@@ -52,8 +52,10 @@ def connected(a, b, timeout=30.0):
     """Wait until sessions ``a`` and ``b`` see each other as peers (bounded)."""
     za, zb = str(a.info.zid()), str(b.info.zid())
     return wait_for(
-        lambda: zb in {str(z) for z in a.info.peers_zid()}
-        and za in {str(z) for z in b.info.peers_zid()},
+        lambda: (
+            zb in {str(z) for z in a.info.peers_zid()}
+            and za in {str(z) for z in b.info.peers_zid()}
+        ),
         timeout,
     )
 
