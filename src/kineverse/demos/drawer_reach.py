@@ -11,7 +11,6 @@ without the rows is the control run. ``main()`` writes a plot of both.
 
 from __future__ import annotations
 
-import sysconfig
 import time
 import warnings
 from collections.abc import Mapping
@@ -58,12 +57,11 @@ def world(
 
     kitchen = assets.urdf("iai_kitchen")
 
-    erd = FilePath(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data"
     model = Model()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         load_urdf(model, kitchen, prefix="kitchen", copy_visuals_to_collisions=True)
-        load_urdf(model, erd / "robots/pr2_description/urdf/pr2.urdf", prefix="pr2")
+        load_urdf(model, assets.urdf("pr2"), prefix="pr2")
     model.insert_after(
         "create pr2/links/base_footprint",
         "place pr2",
