@@ -21,7 +21,7 @@ from .. import math as km
 from ..errors import KineverseError, SymbolError
 from ..math import matrices_from_poses, poses_from_matrices
 from ..model import DEFAULT_REGISTRY, Model, Path, PathLike, Registry
-from ._client import OperationsClient
+from ._operations import OperationsClient
 from ._periodic import PeriodicPublisher
 from ._protocol import PROTOCOL_VERSION, Keys, field, parse, strings
 

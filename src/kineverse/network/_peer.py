@@ -17,64 +17,15 @@ import zenoh
 
 from ..errors import KineverseError
 from ..model import Change, Path, PathLike, Registry
+from ._answers import answer_of, raise_error
+from ._changes import encode_changes
 from ._meshes import MeshGuard
-from ._protocol import PROTOCOL_VERSION, Keys, encode_changes, loads, parse
+from ._protocol import PROTOCOL_VERSION, Keys, parse
 
-__all__ = ["ConflictError", "Peer", "ServerError"]
+__all__ = ["Peer"]
 
 #: every reply (the parts of a large answer share one key; Zenoh's default keeps one)
 _ALL = zenoh.ConsolidationMode.NONE
-
-#: The largest answer reassembled from parts (a malicious server cannot make a client
-#: hold more).
-MAX_ANSWER_CHARS = 1 << 30
-
-
-class ServerError(KineverseError):
-    """The server rejected a request; ``kind`` is the server's error type, ``tag`` the
-    offending operation's tag (if any), ``limit`` the limit exceeded (a LimitError)."""
-
-    def __init__(
-        self, kind: str, message: str, tag: str | None = None, limit: str | None = None
-    ) -> None:
-        super().__init__(f"server: {kind}: {message}")
-        self.kind, self.tag, self.limit = kind, tag, limit
-
-
-class ConflictError(ServerError):
-    """The server rejected a batch computed at an older version (``expected_version``):
-    read again and resubmit."""
-
-
-def _raise(error: Any) -> None:
-    err = error if isinstance(error, dict) else {}
-    kind = str(err.get("type"))
-    cls = ConflictError if kind == "ConflictError" else ServerError
-    raise cls(kind, str(err.get("message")), err.get("tag"), err.get("limit"))
-
-
-def _answer(replies: list[Any]) -> dict[str, Any] | None:
-    """The answer among a query's replies: one message, or one reassembled from the
-    ``part``/``parts``/``chunk`` replies of a large one."""
-    docs = [parse(r.ok.payload.to_bytes(), strict=False) for r in replies if r.ok is not None]
-    if not docs:
-        return None
-    first = docs[0]
-    if not first.get("ok") or "parts" not in first:
-        return first
-    count = first["parts"]
-    chunks = {d.get("part"): d.get("chunk") for d in docs if d.get("version") == first["version"]}
-    if type(count) is not int or set(chunks) != set(range(count)):
-        raise KineverseError(f"an answer in {count} parts came incomplete ({len(chunks)} parts)")
-    if not all(isinstance(c, str) for c in chunks.values()):
-        raise KineverseError("an answer part has no 'chunk' text")
-    text = "".join(str(chunks[i]) for i in range(count))
-    if len(text) > MAX_ANSWER_CHARS:
-        raise KineverseError(f"an answer of {len(text)} characters exceeds {MAX_ANSWER_CHARS}")
-    doc = loads(text, strict=False)
-    if not isinstance(doc, dict):
-        raise KineverseError("a reassembled answer is not a JSON object")
-    return doc
 
 
 class Peer:
@@ -201,10 +152,10 @@ class Peer:
             replies = list(
                 self.session.get(key, payload=payload, timeout=remaining, consolidation=_ALL)
             )
-            answer = _answer(replies)
+            answer = answer_of(replies)
             if answer is not None:
                 if not answer.get("ok"):
-                    _raise(answer.get("error"))
+                    raise_error(answer.get("error"))
                 rid = next((r.replier_id for r in replies if r.ok is not None), None)
                 return answer, str(rid.zid) if rid is not None else None
             # no queryable yet returns at once: retry. A server that took the query and

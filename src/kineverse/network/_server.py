@@ -22,6 +22,7 @@ import zenoh
 
 from ..errors import KineverseError, LimitError
 from ..model import DEFAULT_REGISTRY, Model, Path, Registry
+from ._changes import decode_changes, encode_changes
 from ._journal import Journal, JournalError, Record
 from ._limits import Limits
 from ._protocol import (
@@ -31,12 +32,10 @@ from ._protocol import (
     Keys,
     ProtocolError,
     StaleError,
-    decode_changes,
-    encode_changes,
     parse,
     request_id,
 )
-from ._versions import PathVersions
+from ._versions import PathVersions, check_expected
 from ._view import READ_KEYS, View
 
 __all__ = ["ModelServer"]
@@ -155,7 +154,7 @@ class ModelServer:
 
     def _change(self, doc: dict[str, Any], rid: str | None) -> str:
         changes = decode_changes(doc, self.registry, max_changes=self.limits.batch_changes)
-        self._check_expected(doc.get("expect"))
+        check_expected(doc.get("expect"), self.model.version, self._versions)
         if not changes:  # nothing to do: no new version, nothing journalled or published
             return self._remember(rid, self._ok(self.model.version, []))
         batch = encode_changes(changes, self.registry)  # what is sent on: rebuilt, validated
@@ -192,38 +191,6 @@ class ModelServer:
         self._view = self._commit_view()
         self._publish(messages, ops)
         return self._remember(rid, self._ok(version, changed))
-
-    def _check_expected(self, expect: Any) -> None:
-        """``{"version": v}``: the model must be at v; with ``"paths": [...]``: none of
-        them (nor what is above or below them) changed after v."""
-        if expect is None:
-            return
-        if not isinstance(expect, dict) or not {"version"} <= set(expect) <= {"version", "paths"}:
-            raise ProtocolError(
-                '\'expect\' must be {"version": n} or {"version": n, "paths": [...]}'
-            )
-        version, paths = expect["version"], expect.get("paths")
-        if type(version) is not int:
-            raise ProtocolError("'expect.version' must be an integer")
-        if paths is None:
-            if version != self.model.version:
-                raise StaleError(
-                    f"the batch was computed at model version {version}, the model is at "
-                    f"{self.model.version}: read again and resubmit",
-                    version=self.model.version,
-                )
-            return
-        if not isinstance(paths, list) or not all(isinstance(p, str) for p in paths):
-            raise ProtocolError("'expect.paths' must be a list of paths")
-        for p in paths:
-            seen = self._versions.of(Path(p))
-            if seen > version:
-                raise StaleError(
-                    f"{p or '<root>'} changed at version {seen}, after version {version} the "
-                    "batch was computed at: read again and resubmit",
-                    version=self.model.version,
-                    path=p,
-                )
 
     def _ok(self, version: int, changed: list[str]) -> str:
         return json.dumps(
