@@ -41,3 +41,10 @@ def test_show_prints_formulas_json_and_numbers(server, capsys):  # noqa: F811
     assert limits["expr"] == 0.5
     assert main(["show", path, "--q", "nonsense", *flags]) == 1
     assert "--q expects DOF=VALUE" in capsys.readouterr().err
+    # a joint's own name works like its path; a name the value ignores is said, not dropped
+    assert main(["show", path, "--q", "elbow_joint=0.5", "--json", *flags]) == 0
+    assert np.allclose(json.loads(capsys.readouterr().out), expected, atol=1e-12)
+    assert main(["show", path, "--q", "elbo_joint=0.5", "--json", *flags]) == 0
+    out = capsys.readouterr()
+    assert "elbo_joint" in out.err and "bot/joints/elbow_joint" in out.err
+    assert np.allclose(json.loads(out.out), fk.poses(fk.vector())["gripper_link"], atol=1e-12)

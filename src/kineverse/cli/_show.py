@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 from typing import Any
 
 import numpy as np
@@ -90,13 +91,58 @@ def _configuration(items: list[str]) -> dict[km.Symbol, float]:
     return out
 
 
+def _free_symbols(value: Any, found: set[km.Symbol]) -> set[km.Symbol]:
+    """Every symbol of the expressions in a model value (dataclasses, dicts, sequences)."""
+    if isinstance(value, km.Expr):
+        found |= km.free_symbols(value)
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for f in dataclasses.fields(value):
+            _free_symbols(getattr(value, f.name), found)
+    elif isinstance(value, dict):
+        for v in value.values():
+            _free_symbols(v, found)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            _free_symbols(v, found)
+    return found
+
+
+def _resolve(q: dict[km.Symbol, float], value: Any, path: str) -> dict[km.Symbol, float]:
+    """--q names as the value's symbols: exact DoF paths, or the end of one (``elbow`` for
+    ``bot/joints/elbow``, ``base/x``) where exactly one DoF of the value ends with it. A
+    name the value does not depend on is reported on standard error, not silently unused."""
+    symbols = _free_symbols(value, set())
+    out: dict[km.Symbol, float] = {}
+    for symbol, number in q.items():
+        matches = [symbol] if symbol in symbols else []
+        if not matches:  # elbow for bot/joints/elbow, base/x for fetch/joints/base/x
+            matches = [
+                s for s in symbols if s.order == symbol.order and s.dof.endswith(f"/{symbol.dof}")
+            ]
+        if len(matches) > 1:
+            names = ", ".join(sorted(s.dof for s in matches))
+            raise KineverseError(f"--q {symbol.dof}: ambiguous in {path} ({names}); give the path")
+        if matches:
+            out[matches[0]] = number
+            continue
+        dofs = sorted(s.dof for s in symbols if s.order == 0)
+        listed = ", ".join(dofs[:12]) + (f", … ({len(dofs)} in all)" if len(dofs) > 12 else "")
+        print(
+            f"kineverse: warning: --q {symbol.dof}: the value at {path} does not depend on it "
+            f"(its DoFs: {listed or 'none'})",
+            file=sys.stderr,
+        )
+    return out
+
+
 def run_show(args: argparse.Namespace) -> int:
     args.root = args.path
+    q = _configuration(args.q) if args.q else None  # malformed --q: before connecting
     with _Client(args) as client:
         if not client.has(args.path):
             raise KineverseError(f"the server's model has nothing at {args.path!r}")
         value = client.get(args.path)
-    view = View(_configuration(args.q) if args.q else None, args.depth, args.width)
+    view = View(None if q is None else _resolve(q, value, args.path), args.depth, args.width)
     plain = view.plain(value)
     print(json.dumps(plain) if args.json else view.text(plain))
     return 0
@@ -117,7 +163,8 @@ def add_show_command(commands: Any) -> None:
         action="extend",
         default=[],
         metavar="DOF=VALUE",
-        help="evaluate expressions at these DoF values (paths, e.g. bot/joints/elbow=0.5)",
+        help="evaluate expressions at these DoF values (DoF paths, e.g. bot/joints/elbow=0.5, "
+        "or a joint's own name, elbow=0.5, where that is unambiguous)",
     )
     show.add_argument("--depth", type=int, default=6, help="nesting levels shown (default: 6)")
     show.add_argument(
