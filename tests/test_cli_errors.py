@@ -77,3 +77,11 @@ def test_set_moves_a_joint_echo_frames_shows_it_and_export_urdf_writes_it(
     out = tmp_path / "bot.urdf"
     assert main(["export-urdf", "bot", "--out", str(out), *flags]) == 0
     assert "<robot" in out.read_text() and 'name="x_rail_joint"' in out.read_text()
+    # a robot uploaded on a base joint exports without it (URDF has no frame outside)
+    mobile = ["upload", str(assets.urdf("testbot")), "--prefix", "mobile", "--base", "omni"]
+    assert main([*mobile, *flags]) == 0
+    capsys.readouterr()
+    assert main(["export-urdf", "mobile", "--out", str(out), *flags]) == 0
+    assert "left out joint 'base' (OmniBaseJoint" in capsys.readouterr().err
+    text = out.read_text()
+    assert 'name="base"' not in text and 'name="x_rail_joint"' in text

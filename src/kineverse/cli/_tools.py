@@ -93,7 +93,9 @@ def run_export_urdf(args: argparse.Namespace) -> int:
         if not client.has(args.path):
             raise KineverseError(f"the server's model has nothing at {args.path!r}")
         doc = client.query(client.keys.history, {"paths": [args.path]})["model"]
-    text = to_urdf(Model.load(doc), args.path)
+    model = Model.load(doc)
+    _drop_outside_joints(model, args.path)
+    text = to_urdf(model, args.path)
     if args.out:
         try:
             FilePath(args.out).write_text(text)
@@ -103,6 +105,35 @@ def run_export_urdf(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(text)
     return 0
+
+
+def _drop_outside_joints(model: Any, root: str) -> None:
+    """Leave out (and say so) the joints connecting the object to frames outside it — a
+    base joint of ``kineverse upload --base`` or ``estimate --parent``: URDF has no
+    parent frame outside the robot; the exported root is the object's own root link."""
+    import dataclasses
+
+    from ..kinematics import ArticulatedObject
+    from ..model import Path, Set
+
+    obj = model.get(root)
+    if not isinstance(obj, ArticulatedObject):
+        return  # to_urdf says what it is
+    links = Path(root) / "links"
+    inside = {
+        name: joint
+        for name, joint in obj.joints.items()
+        if links.is_prefix_of(joint.parent) and links.is_prefix_of(joint.child)
+    }
+    for name, joint in obj.joints.items():
+        if name not in inside:
+            print(
+                f"kineverse: left out joint {name!r} ({type(joint).__name__} from "
+                f"{joint.parent} to {joint.child}): it connects {root} to a frame outside it",
+                file=sys.stderr,
+            )
+    if len(inside) < len(obj.joints):
+        model.append("export: inside joints", Set(root, dataclasses.replace(obj, joints=inside)))
 
 
 def add_commands(commands: Any) -> None:
@@ -133,7 +164,9 @@ def add_commands(commands: Any) -> None:
     ex = commands.add_parser(
         "export-urdf",
         help="write an object of the server's model as URDF",
-        description="Export the articulated object at PATH (e.g. fetch) as URDF text.",
+        description="Export the articulated object at PATH (e.g. fetch) as URDF text. A "
+        "joint connecting it to a frame outside it (the base joint of 'upload --base') is "
+        "left out, with a note: the URDF's root is the object's root link.",
     )
     ex.add_argument("path", help="the object's model path")
     ex.add_argument("--out", default=None, help="file to write (default: standard output)")
