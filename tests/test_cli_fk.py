@@ -89,6 +89,27 @@ def test_inspect_warns_about_a_missing_collision_mesh_fk_needs_no_meshes(tmp_pat
     assert "kineverse: warning:" in err and "gone.stl' not found" in err
     assert main(["inspect", str(urdf), "--no-meshes"]) == 0
     assert "warning" not in capsys.readouterr().err
-    assert main(["fk", str(urdf)]) == 1  # a model for computing: missing geometry is an error
-    assert "gone.stl" in capsys.readouterr().err
+    assert main(["fk", str(urdf)]) == 0  # poses need no meshes (nor does Pinocchio's FK)
+    err = capsys.readouterr().err
+    assert "kineverse: warning:" in err and "gone.stl" in err and "--package NAME=DIR" in err
     assert main(["fk", str(urdf), "--no-meshes", "--q", "j=0.5"]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_a_file_of_another_kind_says_which_command_reads_it(tmp_path, capsys):
+    saved, observations = tmp_path / "saved.json", tmp_path / "obs.jsonl"
+    saved.write_text('{"format": "kineverse.model", "version": 1, "operations": []}')
+    observations.write_text('{"part": "a", "t": 0, "xyz": [0, 0, 0], "quat": [0, 0, 0, 1]}\n')
+    urdf = tmp_path / "m.urdf"
+    urdf.write_text(MISSING_MESH)
+    for command in ("fk", "inspect"):
+        assert main([command, str(saved)]) == 1
+        assert f"{saved} is not a URDF" in (err := capsys.readouterr().err)
+        assert "'kineverse load'" in err
+        assert main([command, str(observations)]) == 1
+        assert "'kineverse estimate'" in capsys.readouterr().err
+    for file in (urdf, observations):  # load reads the file before it connects
+        assert main(["load", str(file), "--timeout", "0.1"]) == 1
+        err = capsys.readouterr().err
+        assert f"{file} is not a saved model" in err
+        assert ("kineverse upload" if file == urdf else "kineverse estimate") in err

@@ -96,3 +96,27 @@ def test_every_help_page_builds_without_optional_extras():
     result = _run(NOT_IN_PLOT, "from kineverse.cli import main\nsys.exit(main(['demo', '--help']))")
     assert result.returncode == 0, result.stderr
     assert "pushing" in result.stdout
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["demo", "lockbox", "--record", "x.mcap"],
+        ["demo", "tracker", "--record", "--samples", "1"],
+        ["demo", "pushing", "--record", "--robot", "pr2"],
+        ["view", "--replay", "x.mcap"],
+    ],
+)
+def test_recording_without_the_record_extra_names_it_before_any_work(args, tmp_path):
+    code = f"import os\nos.chdir({str(tmp_path)!r})\nfrom kineverse.cli import main\n"
+    result = _run({"mcap", "rosbags"}, code + f"sys.exit(main({args!r}))")
+    assert result.returncode != 0 and "Traceback" not in result.stderr, result.stderr
+    assert "kineverse-framework[" in result.stderr and "record" in result.stderr
+    assert not list(tmp_path.iterdir())  # nothing ran
+
+
+def test_the_viewer_without_viser_names_the_distribution_and_extra():
+    code = "from kineverse.cli import main\nsys.exit(main(['view', 'x.urdf']))"
+    result = _run({"viser"}, code)
+    assert result.returncode != 0 and "Traceback" not in result.stderr, result.stderr
+    assert "pip install 'kineverse-framework[viewer]'" in result.stderr

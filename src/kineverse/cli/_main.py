@@ -29,7 +29,13 @@ from ._view import add_commands as add_view_commands
 def _missing(modules: tuple[str, ...]) -> list[str]:
     import importlib.util
 
-    return [m for m in modules if importlib.util.find_spec(m) is None]
+    def absent(module: str) -> bool:
+        try:
+            return importlib.util.find_spec(module) is None
+        except (ImportError, ValueError):  # a broken or blocked install
+            return True
+
+    return [m for m in modules if absent(m)]
 
 
 def _run_demo(name: str, needs: tuple[str, ...], extras: str, **kwargs: object) -> int:
@@ -56,10 +62,11 @@ def _demo_diffdrive(args: argparse.Namespace) -> int:
 
 
 def _demo_lockbox(args: argparse.Namespace) -> int:
+    record = ("mcap", "rosbags") if args.record else ()
     return _run_demo(
         "lockbox",
-        ("daqp", "matplotlib"),
-        "motion,plot",
+        ("daqp", "matplotlib", *record),
+        "motion,plot,record" if record else "motion,plot",
         out=args.out,
         dt=args.dt,
         iterations=args.iterations,

@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from .._extras import require
+
 ROBOT_CHOICES = ("pr2", "fetch-omni", "fetch-diff", "all")
 
 
@@ -71,6 +73,8 @@ def add_demo(demos: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..demos import pushing
 
+    if args.record:  # before the run, not after it
+        require("--record", "record", "mcap", "rosbags")
     summary = pushing.main(
         args.robot,
         part=args.part,

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path as FilePath
 from typing import Any
 
-from ..errors import KineverseError
+from ..errors import KineverseError, SerializationError
 from ._network import _Client, _connection
 
 
@@ -29,14 +29,26 @@ def run_load(args: argparse.Namespace) -> int:
     from ..model import Append, Model, prefix_document, read_json
 
     try:
-        doc = read_json(FilePath(args.file).read_bytes())  # typed errors, also for nesting
+        raw = FilePath(args.file).read_bytes()
     except OSError as exc:
         raise KineverseError(f"cannot read {args.file}: {exc}") from None
     if args.keep and not args.prefix:
         raise KineverseError("--keep only applies with --prefix NAME")
-    if args.prefix:
-        doc = prefix_document(doc, args.prefix, keep=args.keep or ["world"])
-    local = Model.load(doc)  # validates (types, sequence) before anything is sent
+    try:
+        doc = read_json(raw)  # typed errors, also for nesting
+        if args.prefix:
+            doc = prefix_document(doc, args.prefix, keep=args.keep or ["world"])
+        local = Model.load(doc)  # validates (types, sequence) before anything is sent
+    except SerializationError as exc:
+        head = raw[:200].lstrip()
+        hint = (
+            " (XML: a URDF goes to 'kineverse upload')"
+            if head.startswith(b"<")
+            else " (pose observations: 'kineverse estimate' reads those)"
+            if head.startswith(b"{") and b'"part"' in head
+            else ""
+        )
+        raise KineverseError(f"{args.file} is not a saved model: {exc}{hint}") from None
     with _Client(args) as client:
         if args.prefix and client.has(args.prefix):
             raise KineverseError(

@@ -7,6 +7,7 @@ import json
 import sys
 from typing import Any
 
+from .._extras import require
 from ..errors import KineverseError
 
 
@@ -23,6 +24,8 @@ def _packages(items: list[str] | None) -> dict[str, str]:
 def _run(args: argparse.Namespace) -> int:
     from ..demos import tracker
 
+    if args.record:  # before the run, not after it
+        require("--record", "record", "mcap", "rosbags")
     summary = tracker.main(
         samples=args.samples,
         max_iterations=args.max_iterations,

@@ -10,7 +10,7 @@ from typing import Any
 
 from ..errors import KineverseError
 from ._network import _Client, _connection
-from ._urdf import _packages, add_package_option
+from ._urdf import _packages, add_package_option, cli_message, load_urdf_file
 
 
 def _say(message: str) -> None:
@@ -58,7 +58,7 @@ def _base_joint(args: argparse.Namespace, scratch: Any, prefix: Any) -> Any:
 def _operations(args: argparse.Namespace, client: Any) -> tuple[list[Any], Any]:
     """The URDF's operations, with the root link connected to ``--parent`` by a base
     joint if ``--base`` is given (inserted right after the root link is created)."""
-    from ..kinematics import Frame, insert_joint, load_urdf
+    from ..kinematics import Frame, insert_joint
     from ..model import Append, Create, Model, Path
 
     parent = Path(args.parent)
@@ -78,9 +78,11 @@ def _operations(args: argparse.Namespace, client: Any) -> tuple[list[Any], Any]:
     known = len(scratch.tags) if has_parent else 0
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        prefix = load_urdf(scratch, args.file, prefix=args.prefix, packages=_packages(args.package))
+        prefix = load_urdf_file(
+            scratch, args.file, prefix=args.prefix, packages=_packages(args.package)
+        )
     for w in caught:
-        _say(f"warning: {w.message}")
+        _say(f"warning: {cli_message(str(w.message))}")
     if client.has(prefix):
         raise KineverseError(
             f"the server already has {prefix}: upload under another name with --prefix"

@@ -42,19 +42,44 @@ def add_package_option(p: argparse.ArgumentParser) -> None:
     )
 
 
+def cli_message(text: str) -> str:
+    """A loader's message in command-line terms (``--package``, not ``packages=``)."""
+    return text.replace("pass packages={name: dir}", "pass --package NAME=DIR")
+
+
+def load_urdf_file(model: Model, file: str, **kwargs: Any) -> Path:
+    """``load_urdf`` for a command: a file that is not XML says which command reads it."""
+    from ..errors import UrdfError
+
+    try:
+        return load_urdf(model, file, **kwargs)
+    except UrdfError as exc:
+        if "not well-formed XML" not in str(exc):
+            raise KineverseError(cli_message(str(exc))) from None
+        try:
+            head = FilePath(file).read_bytes()[:200].lstrip()
+        except OSError:
+            head = b""
+        hint = ""
+        if head.startswith(b"{") and b'"part"' in head:
+            hint = " (pose observations: 'kineverse estimate' reads those)"
+        elif head.startswith(b"{"):
+            hint = " (JSON: a saved model goes to 'kineverse load' or 'kineverse view FILE.json')"
+        raise KineverseError(f"{file} is not a URDF: {exc}{hint}") from None
+
+
 def _load(args: argparse.Namespace) -> tuple[Model, Path, list[str]]:
     model = Model()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        missing = "ignore" if args.no_meshes else ("warn" if args.run is run_inspect else "error")
-        path = load_urdf(
+        path = load_urdf_file(
             model,
             args.file,
             prefix="robot",
             packages=_packages(args.package),
-            missing_meshes=missing,
+            missing_meshes="ignore" if args.no_meshes else "warn",  # neither reads meshes
         )
-    return model, path, [str(w.message) for w in caught]
+    return model, path, [cli_message(str(w.message)) for w in caught]
 
 
 def _limits(joint: Any) -> dict[str, float | None]:
@@ -233,7 +258,7 @@ def add_commands(commands: Any) -> None:
     common.add_argument(
         "--no-meshes",
         action="store_true",
-        help="do not look for mesh files (inspect warns about missing ones by default)",
+        help="do not look for mesh files (by default a missing one is a warning)",
     )
     inspect = commands.add_parser(
         "inspect",

@@ -14,24 +14,19 @@ from typing import Any
 
 from ..errors import KineverseError
 from ._network import DEFAULT_ENDPOINT, _session, _wait_for_stop
-from ._urdf import _packages
+from ._urdf import _packages, cli_message, load_urdf_file
 
 
 def _needs(*modules: str, extra: str) -> None:
-    import importlib.util
+    from .._extras import require
 
-    missing = [m for m in modules if importlib.util.find_spec(m) is None]
-    if missing:
-        raise KineverseError(
-            f"this command needs {', '.join(missing)}: pip install 'kineverse[{extra}]'"
-        )
+    require("this command", extra, *modules)  # names the distribution, kineverse-framework
 
 
 def load_model_file(
     file: str, *, prefix: str | None = None, packages: tuple[str, ...] | list[str] = ()
 ) -> Any:
     """A model from a URDF or xacro file, or from a saved model (JSON)."""
-    from ..kinematics import load_urdf
     from ..model import Model
 
     path = FilePath(file)
@@ -45,9 +40,9 @@ def load_model_file(
     model = Model()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        load_urdf(model, file, prefix=prefix, packages=_packages(list(packages)))
+        load_urdf_file(model, file, prefix=prefix, packages=_packages(list(packages)))
     for w in caught:
-        print(f"kineverse: warning: {w.message}", file=sys.stderr)
+        print(f"kineverse: warning: {cli_message(str(w.message))}", file=sys.stderr)
     return model
 
 
