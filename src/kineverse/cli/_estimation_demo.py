@@ -62,7 +62,7 @@ def add_demo(demos: Any) -> None:
     """Register ``kineverse demo estimation`` on the demo subparsers."""
     p = demos.add_parser(
         "estimation",
-        help="issue 18: learned articulation models vs ground truth, and a Sturm baseline",
+        help="learned articulation models vs ground truth, beside a Sturm-style baseline",
         description="Generate trajectories from the kitchen's 23 joints (per articulated "
         "sub-tree), the gallery's mechanisms (screw, crank-slider, ball joint, four-bar) "
         "and two example-robot-data arms, each joint opened and closed once; observe them "

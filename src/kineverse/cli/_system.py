@@ -336,7 +336,7 @@ def _add_tidy(commands: Any) -> None:
     p.add_argument("--open-above", type=float, default=0.05, help="m or rad (default: 0.05)")
     p.add_argument("--closed-below", type=float, default=0.01, help="m or rad (default: 0.01)")
     p.add_argument("--confidence", type=float, default=2.0, help="z of q − zσ (default: 2)")
-    p.add_argument("--hold", type=float, default=0.3, help="s a decision must hold (0.3)")
+    p.add_argument("--hold", type=float, default=0.3, help="s a decision must hold (default: 0.3)")
     p.add_argument("--push-timeout", type=float, default=60.0, help="s per push (default: 60)")
     p.add_argument("--push-past", type=float, default=0.05,
                    help="push this far past the closed limit (default: 0.05)")  # fmt: skip
