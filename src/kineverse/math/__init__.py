@@ -56,6 +56,9 @@ from ._logic import logic_and as logic_and
 from ._logic import logic_not as logic_not
 from ._logic import logic_or as logic_or
 from ._logic import lt as lt
+from ._orientation import axis_angle_from_matrix as axis_angle_from_matrix
+from ._orientation import quaternion_from_matrix as quaternion_from_matrix
+from ._orientation import rpy_from_matrix as rpy_from_matrix
 from ._poses import matrices_from_poses as matrices_from_poses
 from ._poses import poses_from_matrices as poses_from_matrices
 from ._pretty import Gradient as Gradient
@@ -66,7 +69,6 @@ from ._serialize import MAX_INT as MAX_INT
 from ._serialize import MAX_NODES as MAX_NODES
 from ._serialize import to_json as to_json
 from ._spatial import axis_angle as axis_angle
-from ._spatial import axis_angle_from_matrix as axis_angle_from_matrix
 from ._spatial import cross as cross
 from ._spatial import dot as dot
 from ._spatial import inverse as inverse
@@ -74,14 +76,12 @@ from ._spatial import norm as norm
 from ._spatial import point3 as point3
 from ._spatial import position_of as position_of
 from ._spatial import quaternion as quaternion
-from ._spatial import quaternion_from_matrix as quaternion_from_matrix
 from ._spatial import rotation_of as rotation_of
 from ._spatial import rotation_vector as rotation_vector
 from ._spatial import rotation_x as rotation_x
 from ._spatial import rotation_y as rotation_y
 from ._spatial import rotation_z as rotation_z
 from ._spatial import rpy as rpy
-from ._spatial import rpy_from_matrix as rpy_from_matrix
 from ._spatial import translation as translation
 from ._spatial import translation_of as translation_of
 from ._spatial import vector3 as vector3

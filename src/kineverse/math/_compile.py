@@ -25,55 +25,15 @@ import numpy as np
 
 from ..errors import CompileError
 from ._codegen import build_library, load_library
-from ._expr import Expr, as_expr
+from ._expr import Expr
 from ._gradient import free_symbols
+from ._layout import finisher, flatten_outputs, whole_shape
 from ._symbols import Symbol
 
 __all__ = ["CompiledFunction", "compile"]
 
 Backend = Literal["casadi", "c"]
 _CHUNK = 64  # configurations per mapped CasADi call in the interpreted batch path
-
-
-def _flatten_outputs(outputs: Any) -> tuple[list[Expr], Any]:
-    """Normalise outputs into a list of Exprs and a layout that rebuilds the structure."""
-    if isinstance(outputs, Mapping):
-        exprs: list[Expr] = []
-        layout = {}
-        for key, value in outputs.items():
-            sub, sub_layout = _flatten_outputs(value)
-            layout[key] = (len(exprs), sub_layout)
-            exprs.extend(sub)
-        return exprs, ("dict", layout)
-    if isinstance(outputs, (list, tuple)):
-        exprs = [as_expr(o) for o in outputs]
-        shapes = {e.shape for e in exprs}
-        if len(shapes) > 1:
-            raise CompileError(
-                f"a sequence of outputs is returned stacked, so its expressions must share "
-                f"one shape; got {sorted(shapes)}. Pass a dict for outputs of different shapes"
-            )
-        return exprs, ("stack", len(exprs))
-    return [as_expr(outputs)], ("single", None)
-
-
-def _whole_shape(layout: Any, shapes: list[tuple[int, int]]) -> tuple[int, ...] | None:
-    """The result shape when the outputs are one array over the whole buffer, else None."""
-    kind, info = layout
-    if kind == "single":
-        return _out_shape(shapes[0])
-    if kind == "stack" and info:
-        return (info, *_out_shape(shapes[0]))
-    return None
-
-
-def _out_shape(shape: tuple[int, int]) -> tuple[int, ...]:
-    rows, cols = shape
-    if (rows, cols) == (1, 1):
-        return ()
-    if cols == 1:
-        return (rows,)
-    return (rows, cols)
 
 
 class CompiledFunction:
@@ -107,8 +67,8 @@ class CompiledFunction:
         self._offsets = np.cumsum([0] + [r * c for r, c in self._shapes]).tolist()
         self.n_out = self._offsets[-1]
         self._arg_shape = (len(args),)
-        self._finish = self._make_finish()
-        self._whole_shape = _whole_shape(layout, self._shapes)
+        self._finish = finisher(layout, self._shapes, self._offsets, self.n_out)
+        self._whole_shape = whole_shape(layout, self._shapes)
         self._bind()
 
     # -- backends --------------------------------------------------------------------------------
@@ -210,40 +170,6 @@ class CompiledFunction:
             self._batch_into(arr, out)
         return self._finish(out, (arr.shape[0],))
 
-    def _make_finish(self) -> Any:
-        """Precompute how the flat output buffer is cut into the user's structure."""
-
-        def part(layout: Any, start: int) -> Any:
-            kind, info = layout
-            if kind == "single":
-                return (
-                    self._offsets[start],
-                    self._offsets[start + 1],
-                    _out_shape(self._shapes[start]),
-                )
-            if kind == "stack":
-                inner = _out_shape(self._shapes[start]) if info else (0,)
-                return (self._offsets[start], self._offsets[start + info], (info, *inner))
-            return {key: part(sub, start + off) for key, (off, sub) in info.items()}
-
-        plan = part(self._layout, 0)
-        if isinstance(plan, tuple):
-            lo, hi, shape = plan
-            whole = lo == 0 and hi == self.n_out
-
-            def finish(flat: np.ndarray, lead: tuple[int, ...]) -> Any:
-                return (flat if whole else flat[..., lo:hi]).reshape(lead + shape)
-
-            return finish
-
-        def finish_tree(flat: np.ndarray, lead: tuple[int, ...], node: Any = plan) -> Any:
-            if isinstance(node, tuple):
-                lo, hi, shape = node
-                return flat[..., lo:hi].reshape(lead + shape)
-            return {key: finish_tree(flat, lead, sub) for key, sub in node.items()}
-
-        return finish_tree
-
     def __repr__(self) -> str:
         return (
             f"CompiledFunction({len(self.args)} args, {self.n_out} outputs, "
@@ -271,7 +197,7 @@ def compile(
         CompileError: if a free symbol is missing from ``args`` (named in the message), an
             argument is not a typed symbol or appears twice, or the outputs are malformed.
     """
-    exprs, layout = _flatten_outputs(outputs)
+    exprs, layout = flatten_outputs(outputs)
     args = tuple(args)
     for a in args:
         if not isinstance(a, Symbol):
