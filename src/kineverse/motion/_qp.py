@@ -24,18 +24,17 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import casadi as ca
 import numpy as np
 
 from .. import math as km
 from ..errors import QPError
 from ..model import Constraint
+from ._qp_rows import DT, Row, constraint_rows, velocity_level
 from ._solvers import make_solver
 
 __all__ = ["ControlledValue", "QPController", "SoftConstraint", "collect_problem"]
 
 _BIG = 1e9  # "unbounded" for the solver
-_DT = km.Position("kineverse/qp/dt")  # Δt, the compiled matrices' last input
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,19 +56,6 @@ class SoftConstraint:
     upper: Any
     expr: Any
     weight: float = 100.0
-
-
-@dataclass
-class _Row:
-    name: str
-    grad: list[Any]
-    lower: Any
-    upper: Any
-    soft: float | None = None
-
-
-def _velocity_level(expr: km.Expr, controlled: frozenset[km.Symbol]) -> bool:
-    return bool(km.free_symbols(expr) & controlled)
 
 
 @dataclass
@@ -105,14 +91,16 @@ class QPController:
         cset = frozenset(symbols)
         lower = {c.symbol: km.as_expr(c.lower) for c in self.controlled}
         upper = {c.symbol: km.as_expr(c.upper) for c in self.controlled}
-        rows: list[_Row] = []
+        rows: list[Row] = []
         for name, c in self.constraints.items():
             rows.extend(
-                self._rows(str(name), c.lower, c.upper, c.expr, symbols, cset, lower, upper, None)
+                constraint_rows(
+                    str(name), c.lower, c.upper, c.expr, symbols, cset, lower, upper, None
+                )
             )
         for sc in self.soft:
             rows.extend(
-                self._rows(
+                constraint_rows(
                     sc.name, sc.lower, sc.upper, sc.expr, symbols, cset, lower, upper, sc.weight
                 )
             )
@@ -144,15 +132,15 @@ class QPController:
         used: set[km.Symbol] = set()
         for e in outputs.values():
             used |= km.free_symbols(e)
-        self.state_symbols = tuple(sorted(used - params - {_DT}, key=lambda s: s.name))
+        self.state_symbols = tuple(sorted(used - params - {DT}, key=lambda s: s.name))
         self._function = km.compile(
-            outputs, (*self.state_symbols, *self.parameters, _DT), backend=self.backend
+            outputs, (*self.state_symbols, *self.parameters, DT), backend=self.backend
         )
         # how far each position-level soft goal is from being met (for the stopping rule)
         gaps = []
         for sc in self.soft:
             e = km.as_expr(sc.expr)
-            if not _velocity_level(e, cset):
+            if not velocity_level(e, cset):
                 gaps.append(
                     km.maximum(km.maximum(km.as_expr(sc.lower) - e, e - km.as_expr(sc.upper)), 0.0)
                 )
@@ -167,49 +155,6 @@ class QPController:
         self._solver: Any = None
         self.last_slack = np.zeros(n_s)
         self.last_matrices: dict[str, np.ndarray] = {}
-
-    def _rows(
-        self,
-        name: str,
-        lower: Any,
-        upper: Any,
-        expr: Any,
-        symbols: list[km.Symbol],
-        cset: frozenset[km.Symbol],
-        box_lo: dict,
-        box_hi: dict,
-        soft: float | None,
-    ) -> list[_Row]:
-        e = km.as_expr(expr)
-        if _velocity_level(e, cset):
-            if soft is None and e.sx.is_symbolic() and not e.nodes:
-                sym = next(iter(km.free_symbols(e)))
-                if sym in box_lo and km.free_symbols(e) == {sym}:  # a bound on u itself
-                    box_lo[sym] = km.maximum(box_lo[sym], lower)
-                    box_hi[sym] = km.minimum(box_hi[sym], upper)
-                    return []
-            usx = ca.vertcat(*[s.sx for s in symbols])
-            grad = km.as_expr(ca.jacobian(e.value_sx, usx))
-            at_zero = km.subs(e, {s: 0.0 for s in symbols})
-            return [
-                _Row(
-                    name,
-                    [grad[0, j] for j in range(len(symbols))],
-                    km.as_expr(lower) - at_zero,
-                    km.as_expr(upper) - at_zero,
-                    soft,
-                )
-            ]
-        jac = km.jacobian(e, symbols)
-        return [
-            _Row(
-                name,
-                [jac[0, j] for j in range(len(symbols))],
-                (km.as_expr(lower) - e) / _DT,
-                (km.as_expr(upper) - e) / _DT,
-                soft,
-            )
-        ]
 
     def _arguments(
         self, symbols: tuple[km.Symbol, ...], state: Mapping[km.Symbol, float], parameters: Any
