@@ -17,11 +17,10 @@ from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, bodies_moving_with, frame_symbols
 from ..model import Model, Path, PathLike
 from ._avoidance_options import AvoidanceOptions
-from ._contact import Navigation, contact_model, rate, surface_shift
-from ._integrator import Integrator
+from ._contact import Navigation, contact_model, surface_shift
 from ._limits import position_limits
-from ._pushing_problem import PushResult, robot_problem
-from ._qp import QPController, SoftConstraint
+from ._pushing_problem import PushResult, push_goals, push_offline, robot_problem
+from ._qp import QPController
 
 __all__ = ["PushResult", "PushingController"]
 
@@ -139,30 +138,21 @@ class PushingController:
             follow_rate=follow_rate,
         )
         constraints.update(self.contact.constraints)
-        i_reach = km.Position("contact/reach_integral")
-        i_close = km.Position("contact/close_integral")
         if hold_navigation is None:
             hold_navigation = base is not None and isinstance(model.get(base), DiffDriveJoint)
-        g = self.contact.navigation(navigation, hold_in_contact=hold_navigation)
-        reach = -(g + ki_reach * i_reach)
-        close = -(target - goal) - ki_close * i_close
-        soft = [
-            SoftConstraint("reach", reach, reach, rate(g, u), weight=1.0),
-            SoftConstraint("close", close, close, target.derivative(), weight=1.0),
-        ]
-        terms = {
-            "distance": self.contact.distance,
-            "in_contact": self.contact.in_contact,
-            "navigation": g,
-            "gaze": km.as_expr(0.0),
-        }
-        if camera is not None:
-            cam = model.get(Path(camera) / "pose")
-            c2o = km.position_of(object_pose) - km.position_of(cam)
-            view = km.as_expr(cam)[:3, :3] @ km.vector(list(camera_axis))
-            gaze = 1 - km.dot(c2o[:3], view) / km.norm(c2o[:3])
-            soft.append(SoftConstraint("look_at", -gaze, -gaze, rate(gaze, u), weight=1.0))
-            terms["gaze"] = gaze
+        soft, terms, (i_reach, i_close) = push_goals(
+            self.contact,
+            target,
+            goal,
+            u,
+            navigation=navigation,
+            hold_navigation=hold_navigation,
+            ki_reach=ki_reach,
+            ki_close=ki_close,
+            camera=None if camera is None else model.get(Path(camera) / "pose"),
+            camera_axis=camera_axis,
+            object_pose=object_pose,
+        )
         self.parameters = (*self.contact.parameters, i_reach, i_close)
         self.avoidance = None
         if avoid is not None:
@@ -180,16 +170,9 @@ class PushingController:
             parameters=(*self.parameters, *(self.avoidance.parameters if self.avoidance else ())),
         )
         self._term_names = list(terms)
-        self._terms = km.compile(
-            km.vstack(list(terms.values())),
-            (*self.qp.state_symbols, *self.parameters),
-            backend=backend,
-        )
-        self._along = km.compile(
-            km.vstack([self.contact.along]),
-            (*self.qp.state_symbols, *self.parameters),
-            backend=backend,
-        )
+        args = (*self.qp.state_symbols, *self.parameters)
+        self._terms = km.compile(km.vstack(list(terms.values())), args, backend=backend)
+        self._along = km.compile(km.vstack([self.contact.along]), args, backend=backend)
         self.last_correction = 0.0
         self._bounds = position_limits(model, [target]).get(target.dof, (-np.inf, np.inf))
         involved = [self.contact_link, *self.bodies]
@@ -308,27 +291,6 @@ class PushingController:
         was at rest, or the decaying command sum a ← a/2 + u·Δt fell below ``tolerance``
         (the stopping command is not applied) — or ``iterations`` solves ran.
         ``on_step(i, state, command)`` is called after each timed iteration."""
-        integrator = Integrator(dt, self.rules)
-        current = dict(state)
-        accu = np.zeros(len(self.controlled))
-        times, geometry = [], []
-        reason = "iteration limit"
-        self.reset()
-        for i in range(1, iterations + 1):
-            start = time.perf_counter()
-            command = self.step(current, dt)
-            u = np.fromiter(command.values(), float, len(command))
-            accu = 0.5 * accu + u * dt
-            stop = self.at_rest(tolerance) or float(np.max(np.abs(accu))) <= tolerance
-            if not stop:
-                current = integrator.step(current, command)
-            times.append(time.perf_counter() - start)
-            geometry.append(self.last_geometry_seconds)
-            if on_step is not None:
-                on_step(i, current, command)
-            if stop:
-                reason = "at rest"
-                break
-        return PushResult(
-            len(times), current, reason, np.array(times), np.array(geometry), self.closed(current)
+        return push_offline(
+            self, state, dt=dt, iterations=iterations, on_step=on_step, tolerance=tolerance
         )
