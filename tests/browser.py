@@ -67,7 +67,9 @@ class Page:
         self.page = context.new_page()
         self.requests: list[str] = []
         self.page.on("request", lambda r: self.requests.append(r.url))
-        self.page.set_default_timeout(30_000)
+        # one browser action (navigation, screenshot) may take long where software WebGL
+        # shares two cores with other test suites; a bound for failures only
+        self.page.set_default_timeout(120_000)
         if init_script is not None:  # runs before the page's own scripts
             self.page.add_init_script(init_script)
         if setup is not None:  # e.g. listeners that must see the first websocket
@@ -80,7 +82,7 @@ class Page:
         found = self.page.get_by_text("· update", exact=False)
         return found.first.inner_text() if found.count() else ""
 
-    def wait_for_status(self, text: str, timeout: float = 20.0) -> bool:
+    def wait_for_status(self, text: str, timeout: float = 60.0) -> bool:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if text in self.status():
@@ -119,7 +121,7 @@ def changed(a: np.ndarray, b: np.ndarray, threshold: int = 40) -> np.ndarray:
     return np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > threshold
 
 
-def wait_drawn(page: Page, pixels: int, timeout: float = 60.0) -> np.ndarray:
+def wait_drawn(page: Page, pixels: int, timeout: float = 120.0) -> np.ndarray:
     """A screenshot with at least ``pixels`` drawn pixels in the scene region (meshes
     arrive and are parsed after the page opens), once rendering has settled."""
     deadline = time.monotonic() + timeout
@@ -130,7 +132,7 @@ def wait_drawn(page: Page, pixels: int, timeout: float = 60.0) -> np.ndarray:
     return settle(page)
 
 
-def wait_changed(page: Page, reference: np.ndarray, pixels: int, timeout: float = 60.0):
+def wait_changed(page: Page, reference: np.ndarray, pixels: int, timeout: float = 120.0):
     """A settled screenshot once at least ``pixels`` of the scene region differ from
     ``reference`` (or the last one at the timeout)."""
     deadline = time.monotonic() + timeout

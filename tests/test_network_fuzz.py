@@ -5,7 +5,6 @@ the model is unchanged; on success it equals a replay of its sequence; nothing t
 names is imported or run (an audit hook watches). ``--fuzz-long`` tries many more."""
 
 import json
-import time
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -30,7 +29,7 @@ from kineverse.model import (
     SetConstraint,
 )
 from kineverse.network import ModelClient, ModelServer, encode_changes, open_session
-from test_network import free_endpoint, raw_query
+from test_network import connected, free_endpoint, raw_query
 
 _watch = watch  # the shared audit hook's record (tests/audit.py)
 
@@ -52,7 +51,7 @@ COUNTS: dict[str, dict[str, int]] = {}
 def world():
     endpoint = free_endpoint()
     ss, cs = open_session(listen=[endpoint]), open_session(connect=[endpoint])
-    time.sleep(0.3)
+    assert connected(ss, cs)
     server = ModelServer(ss, "fuzz")
     client = ModelClient(cs, "fuzz")
     q = km.Position("robot/q")

@@ -8,7 +8,6 @@ import json
 import subprocess
 import sys
 import threading
-import time
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -18,7 +17,7 @@ from kineverse.cli import main
 from kineverse.model import Append, Set
 from kineverse.network import FrameListener, ModelClient, OperationsClient, open_session
 from robots import URDFS
-from test_network import free_endpoint, wait_for
+from test_network import connected, free_endpoint, wait_for
 
 
 def serve(endpoint: str, world: str, journal=None) -> subprocess.Popen:
@@ -179,7 +178,7 @@ def live_server():
 
     endpoint = free_endpoint()
     ss, cs = open_session(listen=[endpoint]), open_session(connect=[endpoint])
-    time.sleep(0.3)
+    assert connected(ss, cs)
     server = ModelServer(ss, "fuzz")
     client = ModelClient(cs, "fuzz")
     client.submit([Append("base", Set("a", {"b": 1}))])

@@ -51,13 +51,18 @@ def test_mirrors_ignore_updates_that_do_not_come_from_their_server(net):  # noqa
     mirror.submit([Append("a", Set("a", 1))])
     forger = open_session(connect=[endpoint])
     try:
-        time.sleep(0.3)
         v = server.model.version + 1
-        forger.put(server.keys.model(Path("a")), forged_update("a", 666, v))
         removal = {"kind": "remove", "tag": "a"}
         ops_doc = {"v": PROTOCOL_VERSION, "version": v, "changes": [removal], "exprs": {}}
-        forger.put(server.keys.ops, json.dumps(ops_doc))
-        assert wait_for(lambda: mirror.rejected >= 1 and ops.rejected >= 1, timeout=5.0)
+
+        # sent until the mirrors have seen it (not once after a fixed sleep): a new
+        # session's puts reach only the subscribers it already knows of
+        def forge():
+            forger.put(server.keys.model(Path("a")), forged_update("a", 666, v))
+            forger.put(server.keys.ops, json.dumps(ops_doc))
+            return mirror.rejected >= 1 and ops.rejected >= 1
+
+        assert wait_for(forge, timeout=30.0)
         assert mirror.get("a") == 1 and ops.model.tags == ["a"]
         assert mirror.server == server.zid
         mirror.submit([Append("b", Set("b", 2))])  # the real server's updates still apply

@@ -266,9 +266,14 @@ def test_tf_and_tf_static_decoded_by_rosbags_on_a_plain_dds_subscriber(world, br
             )
             == 0
         )
-        assert wait_for(lambda: bridge.mirror.model.has("microwave"), 10)
-        time.sleep(0.5)
-        got = _take(_raw_reader(participant, "/tf_static", "latched"), 5)
+        assert wait_for(lambda: bridge.mirror.model.has("microwave"), 60)
+        got = []
+
+        def republished():  # a new late joiner each time, until the bridge republished
+            got[:] = _take(_raw_reader(participant, "/tf_static", "latched"), 5)
+            return bool(got) and "body" in transforms(got)
+
+        assert wait_for(republished, 60)
         assert len(got) == 1
         fixed = transforms(got)
         by_id = {bridge._naming.frame_id(p): f for p, f in frames(bridge.mirror.model).items()}

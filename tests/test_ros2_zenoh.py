@@ -139,19 +139,29 @@ def test_the_bridge_speaks_rmw_zenoh_on_a_zenoh_session(zenoh_world):
         "@ros2_lv/5/**", lambda s: tokens.add(str(s.key_expr)), history=True
     )
     tf = peer.declare_subscriber(topic_keyexpr(5, "/tf", TFMessage), samples.append)
+    # the bridge's first /tf sample must reach the subscriber: wait until the bridge's
+    # session knows it (on a loaded machine that takes a while after connecting)
+    probe = ros.declare_publisher(topic_keyexpr(5, "/tf", TFMessage))
+    assert wait_for(lambda: probe.matching_status.matching, 30)
+    probe.undeclare()
     bridge = Ros2Bridge(session, "zw", rmw="zenoh", ros_session=ros, domain_id=5, rate=20)
     try:
-        assert wait_for(lambda: len(samples) > 3, 10)
+        assert wait_for(lambda: len(samples) > 3, 60)
         zid = str(ros.info.zid())
-        assert f"@ros2_lv/5/{zid}/0/0/NN/%/%/kineverse_bridge" in tokens
-        kinds = {(t.split("/")[5], t.split("/")[9]) for t in tokens if t.count("/") > 9}
-        assert kinds == {
+
+        def kinds():
+            return {(t.split("/")[5], t.split("/")[9]) for t in tokens if t.count("/") > 9}
+
+        expected = {
             ("MP", "%tf"),
             ("MP", "%tf_static"),
             ("MP", "%robot_description"),
             ("MP", "%joint_states"),
             ("MS", "%joint_states"),
         }
+        node = f"@ros2_lv/5/{zid}/0/0/NN/%/%/kineverse_bridge"
+        assert wait_for(lambda: node in tokens and kinds() >= expected, 30), tokens  # async
+        assert kinds() == expected
         for t in tokens:
             if t.count("/") > 9:
                 assert t.split("/")[11].startswith("RIHS01_")
@@ -191,9 +201,9 @@ def test_the_bridge_speaks_rmw_zenoh_on_a_zenoh_session(zenoh_world):
             peer.put(key, payload, attachment=attachment(1, time.time_ns(), b"\x01" * 16))
             return bridge.values
 
-        assert wait_for(sent, 10)
+        assert wait_for(sent, 30)
         assert list(bridge.values.values()) == [0.75]
-        assert wait_for(lambda: forwarded, 5)
+        assert wait_for(lambda: forwarded, 30)
         stream.undeclare()
         assert type_hash(JointState) in key
     finally:

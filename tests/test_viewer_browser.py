@@ -26,6 +26,7 @@ from kineverse.kinematics import load_urdf
 from kineverse.model import Model
 from kineverse.viewer import Viewer
 from robots import URDFS
+from test_network import connected
 
 if not CHROMIUM.exists():  # .ci/run installs it (apt-get install -y chromium)
     pytest.skip("Debian's chromium is not installed", allow_module_level=True)
@@ -99,13 +100,9 @@ def test_the_pr2_is_drawn_and_a_slider_moved_in_the_page_moves_its_torso(
 
 @pytest.fixture
 def endpoint():
-    import socket
+    from kineverse.network import free_endpoint
 
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-    s.close()
-    return endpoint
+    return free_endpoint()
 
 
 @pytest.fixture
@@ -117,7 +114,8 @@ def world(endpoint):
     server_session = open_session(listen=[endpoint])
     viewer_session = open_session(connect=[endpoint])
     client_session = open_session(connect=[endpoint])
-    time.sleep(0.3)
+    for session in (viewer_session, client_session):  # not a fixed sleep: a loaded machine
+        assert connected(server_session, session)
     server = ModelServer(server_session, "view")
     viewer = None
     try:
@@ -160,7 +158,7 @@ def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser
 
         # a second robot uploaded while the page is open appears without a reload
         version = upload(session, URDFS["pr2"], prefix="pr2")
-        assert page.wait_for_status(f"version {version}", timeout=5.0)
+        assert page.wait_for_status(f"version {version}", timeout=60.0)
         second = wait_changed(page, first, 1000)
         page.save(tmp_path / "live_two.png")
         assert changed(scene_region(first), scene_region(second)).sum() > 1000
@@ -194,7 +192,7 @@ def test_a_live_world_shows_uploads_and_removals_and_shares_joint_states(browser
             version = client.submit([Delete(t) for t in reversed(tags)])
         finally:
             client.close()
-        assert page.wait_for_status(f"version {version}", timeout=5.0)
+        assert page.wait_for_status(f"version {version}", timeout=60.0)
         assert wait_for(lambda: not any(str(p).startswith("pr2") for p in viewer.nodes.nodes))
         third = wait_changed(page, second, 1000)
         assert changed(scene_region(second), scene_region(third)).sum() > 1000
@@ -230,11 +228,11 @@ def test_base_joints_uploaded_and_inserted_live_get_sliders_that_move_the_robot(
         # kineverse upload ... --base omni while the viewer runs
         cmd = [sys.executable, "-m", "kineverse", "upload", str(URDFS["testbot"]), "--prefix"]
         cmd += ["bot", "--base", "omni", "--world", "view", "--connect", endpoint]
-        cmd += ["--timeout", "20"]
+        cmd += ["--timeout", "60"]
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, done.stderr
         version = json.loads(done.stdout)["version"]
-        assert page.wait_for_status(f"version {version}", timeout=10.0)
+        assert page.wait_for_status(f"version {version}", timeout=60.0)
         first = wait_drawn(page, 1000)
         page.save(tmp_path / "omni_uploaded.png")
         x = km.Position("bot/joints/base/x")
@@ -246,7 +244,7 @@ def test_base_joints_uploaded_and_inserted_live_get_sliders_that_move_the_robot(
 
         # a base joint inserted into a robot already shown: its frames hang from the base now
         version = upload(session, URDFS["testbot"], prefix="arm")
-        assert page.wait_for_status(f"version {version}", timeout=10.0)
+        assert page.wait_for_status(f"version {version}", timeout=60.0)
         root = Path("arm/links") / server.model.get("arm").root
         assert wait_for(lambda: root in viewer.nodes.nodes and viewer.nodes.pending == 0)
         assert viewer.nodes.nodes[root].parent is None
@@ -263,7 +261,7 @@ def test_base_joints_uploaded_and_inserted_live_get_sliders_that_move_the_robot(
             )
         finally:
             client.close()
-        assert page.wait_for_status(f"version {version}", timeout=10.0)
+        assert page.wait_for_status(f"version {version}", timeout=60.0)
         ax, theta = km.Position("arm/joints/base/x"), km.Position("arm/joints/base/theta")
         assert wait_for(lambda: ax in viewer.panel.sliders and theta in viewer.panel.sliders)
         assert viewer.nodes.nodes[root].parent == Path("world")
