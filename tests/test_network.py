@@ -72,7 +72,9 @@ def net(tmp_path):
     server_session.close()
 
 
-def wait_for(condition, timeout=5.0):
+def wait_for(condition, timeout=30.0):
+    """Whether ``condition()`` became true within ``timeout`` s (polled; returns at once
+    when it holds: the bound is for failures, generous for a loaded machine)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if condition():

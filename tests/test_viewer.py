@@ -18,15 +18,7 @@ from kineverse.kinematics import Box, RigidBody, Shape, load_urdf
 from kineverse.model import Create, Model
 from kineverse.viewer import Viewer, slider_range
 from robots import URDFS
-
-
-def wait_for(condition, timeout=30.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.02)
-    return condition()
+from test_network import wait_for
 
 
 def test_a_model_change_adds_and_removes_frames_and_reuses_the_meshes():

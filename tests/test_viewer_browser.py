@@ -3,8 +3,6 @@ page moves the link, a change on the model server shows up, nothing leaves 127.0
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -26,19 +24,10 @@ from kineverse.kinematics import load_urdf
 from kineverse.model import Model
 from kineverse.viewer import Viewer
 from robots import URDFS
-from test_network import connected
+from test_network import connected, wait_for
 
 if not CHROMIUM.exists():  # .ci/run installs it (apt-get install -y chromium)
     pytest.skip("Debian's chromium is not installed", allow_module_level=True)
-
-
-def wait_for(condition, timeout=30.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.02)
-    return condition()
 
 
 @pytest.fixture(scope="module")
