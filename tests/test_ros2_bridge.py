@@ -301,3 +301,15 @@ def test_type_hashes_equal_the_ones_ros2_generated(domain):
             assert type_hash(cls) == reference, ros_type
             checked += 1
     assert checked >= 8
+
+
+def test_the_dds_structs_are_the_types_recordings_write():
+    """The messages are written down twice for a reason (the DDS structs need Cyclone's
+    annotations, recordings must not need Cyclone): every DDS struct has the type hash
+    of the definition the MCAP writer stores, and of ROS 2's own (above)."""
+    from kineverse.interop.mcap._messages import typestore
+    from kineverse.interop.ros2 import MESSAGES
+
+    assert {"tf2_msgs/msg/TFMessage", "sensor_msgs/msg/JointState"} <= set(MESSAGES)
+    for ros_type, cls in MESSAGES.items():
+        assert type_hash(cls) == typestore().hash_rihs01(ros_type), ros_type

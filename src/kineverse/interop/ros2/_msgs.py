@@ -5,6 +5,10 @@ Each struct carries the DDS type name of ROS 2's RMW convention
 encoding of every ROS 2 RMW. The same definitions give the ROS 2 type descriptions and
 type hashes (:mod:`._type_hash`), so the wire types and their hashes cannot drift apart.
 (Annotations are evaluated, not postponed: Cyclone resolves them at run time.)
+
+Recordings (:mod:`kineverse.interop.mcap`) take the same types from rosbags' stock ROS 2
+definitions instead, so that they need no DDS stack; the tests check that every struct
+here has the type hash of that definition and of ROS 2's own generated one.
 """
 
 from dataclasses import dataclass, field
