@@ -85,3 +85,9 @@ def test_set_moves_a_joint_echo_frames_shows_it_and_export_urdf_writes_it(
     assert "left out joint 'base' (OmniBaseJoint" in capsys.readouterr().err
     text = out.read_text()
     assert 'name="base"' not in text and 'name="x_rail_joint"' in text
+
+
+def test_a_client_of_the_wrong_world_hears_which_worlds_are_served(server, capsys):  # noqa: F811
+    _, endpoint = server  # the fixture serves world "up"
+    assert main(["list", "--connect", endpoint, "--timeout", "1"]) == 1
+    assert "the servers reachable here serve 'up': pass --world NAME" in capsys.readouterr().err

@@ -29,7 +29,13 @@ def _session(args: argparse.Namespace, *, serve: bool = False) -> Any:
             return open_session(listen=[args.listen])
         except Exception as exc:  # zenoh.ZError: the endpoint is taken or invalid
             if "in use" not in str(exc).lower():
-                raise KineverseError(f"cannot listen on {args.listen}: {exc}") from None
+                text = str(exc)  # Zenoh's message, without its wrapper and source locations
+                text = text.split('msg: "', 1)[-1] if 'msg: "' in text else text
+                reason = text.split(" at /", 1)[0]
+                raise KineverseError(
+                    f"cannot listen on {args.listen} ({reason}); an endpoint looks like "
+                    f"tcp/127.0.0.1:7447"
+                ) from None
             raise KineverseError(
                 f"{args.listen} is already in use (another 'kineverse serve'?): stop it, or "
                 f"serve on another port with --listen tcp/127.0.0.1:<port> and pass the same "
@@ -87,6 +93,11 @@ def run_serve(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="kineverse: %(message)s")
     try:
         server = ModelServer(session, args.world, journal=args.journal, recover=args.recover)
+    except OSError as exc:  # the journal's directory is missing, not writable, ...
+        session.close()
+        raise KineverseError(
+            f"cannot open the journal {args.journal}: {exc.strerror or exc}"
+        ) from None
     except BaseException:
         session.close()  # else Zenoh's threads keep the process alive after the error
         raise
@@ -103,6 +114,16 @@ def run_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _worlds(session: Any) -> list[str]:
+    """The worlds whose servers' liveliness tokens this session sees (for error hints)."""
+    try:
+        replies = session.liveliness().get("kineverse/*/server", timeout=1.0)
+        keys = [str(r.ok.key_expr) for r in replies if r.ok is not None]
+    except Exception:  # only a hint: never hide the error it belongs to
+        return []
+    return sorted({k.split("/")[1] for k in keys if k.count("/") == 2})
+
+
 class _Client:
     """A model client for one command: opened, used, closed."""
 
@@ -114,6 +135,15 @@ class _Client:
             self.client = ModelClient(
                 self.session, args.world, root=getattr(args, "root", ""), timeout=args.timeout
             )
+        except KineverseError as exc:
+            worlds = _worlds(self.session) if "no server answered" in str(exc) else []
+            self.session.close()
+            if worlds and args.world not in worlds:
+                raise KineverseError(
+                    f"no server of world {args.world!r} answered; the servers reachable here "
+                    f"serve {', '.join(map(repr, worlds))}: pass --world NAME"
+                ) from None
+            raise
         except BaseException:
             self.session.close()
             raise
