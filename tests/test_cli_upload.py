@@ -102,3 +102,22 @@ def test_package_directories_must_exist(server, capsys, tmp_path):
     assert main(["inspect", bot, "--package", "kineverse=/nonexistent"]) == 1
     package = f"kineverse={assets.path('kineverse')}"
     assert main(["upload", bot, "--prefix", "pkg", "--package", package, *flags]) == 0
+
+
+def test_base_options_the_chosen_base_ignores_are_refused_before_connecting(capsys):
+    bot, nowhere = str(assets.urdf("testbot")), ["--connect", "tcp/127.0.0.1:1", "--timeout", "0.1"]
+    assert main(["upload", bot, "--wheel-radius", "0.1", *nowhere]) == 1
+    assert "--wheel-radius only applies with --base diff-drive" in capsys.readouterr().err
+    assert main(["upload", bot, "--base", "fixed", "--linear-speed", "1", *nowhere]) == 1
+    assert "--linear-speed only applies with --base omni" in capsys.readouterr().err
+    assert main(["upload", bot, "--parent", "fetch/links/base_link", *nowhere]) == 1
+    assert "--parent only applies with a --base joint" in capsys.readouterr().err
+
+
+def test_serve_names_a_journal_it_cannot_open_and_a_malformed_endpoint(capsys):
+    journal = ["serve", "--journal", "/nonexistent/dir/j.jsonl", "--listen", free_endpoint()]
+    assert main(journal) == 1
+    assert "cannot open the journal /nonexistent/dir/j.jsonl" in capsys.readouterr().err
+    assert main(["serve", "--listen", "garbage"]) == 1
+    err = capsys.readouterr().err
+    assert "an endpoint looks like tcp/127.0.0.1:7447" in err and ".rs:" not in err

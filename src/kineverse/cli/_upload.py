@@ -101,7 +101,27 @@ def _frames(client: Any) -> list[str]:
     return [str(p) for p in [*tops, *links][:12]]
 
 
+def _check_base_options(args: argparse.Namespace) -> None:
+    """Base options that the chosen --base would ignore are a mistake, not a no-op."""
+    given = {
+        "omni": [("--linear-speed", args.linear_speed), ("--angular-speed", args.angular_speed)],
+        "diff-drive": [
+            ("--wheel-radius", args.wheel_radius),
+            ("--wheel-separation", args.wheel_separation),
+            ("--wheel-joints", args.wheel_joints),
+        ],
+    }
+    for base, options in given.items():
+        unused = [flag for flag, value in options if value is not None and args.base != base]
+        if unused:
+            verb = "applies" if len(unused) == 1 else "apply"
+            raise KineverseError(f"{', '.join(unused)} only {verb} with --base {base}")
+    if args.base == "none" and args.parent != "world":
+        raise KineverseError("--parent only applies with a --base joint (fixed, omni, diff-drive)")
+
+
 def run_upload(args: argparse.Namespace) -> int:
+    _check_base_options(args)
     with _Client(args) as client:
         changes, prefix = _operations(args, client)
         version = client.submit(changes)
