@@ -108,3 +108,19 @@ def test_demo_lockbox_writes_the_plot(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert out.exists() and summary["reason"] == "goals met"
     assert len(summary["goals"]) == 6
+
+
+def test_the_console_script_prints_library_warnings_as_one_line():
+    from robots import URDFS
+
+    code = (
+        "import sys, warnings\nfrom kineverse.cli import main\n"
+        f"sys.argv = ['kineverse', 'inspect', {str(URDFS['testbot'])!r}]\nmain()\n"
+        "warnings.warn('something odd', RuntimeWarning)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert "kineverse: warning: something odd" in result.stderr
+    assert "RuntimeWarning" not in result.stderr and "warnings.warn" not in result.stderr

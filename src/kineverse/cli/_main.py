@@ -7,6 +7,7 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from typing import TextIO
 
 from .. import __version__
 from .._extras import install_hint
@@ -171,10 +172,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """A library warning as one line, like the commands' own (not Python's file:line and
+    source line)."""
+    print(f"kineverse: warning: {message}", file=sys.stderr if file is None else file)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if argv is None:  # the console script (tests calling main([...]) keep pytest's capture)
+        import warnings
+
+        warnings.showwarning = _show_warning
     try:
         return args.run(args)
     except KineverseError as exc:
