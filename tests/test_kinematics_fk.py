@@ -94,3 +94,7 @@ def test_configuration_vectors_by_joint_name():
     assert q[fk.symbols.index(km.Position("panda/joints/panda_joint4"))] == -1.0
     with pytest.raises(Exception, match="not a DoF"):
         fk.vector({"no_such_joint": 1.0})
+    with pytest.raises(Exception, match="it mimics panda_finger_joint1: set that one"):
+        fk.vector({"panda_finger_joint2": 0.01})  # Pinocchio's models take it as a DoF
+    with pytest.raises(Exception, match="a joint without a DoF of its own"):
+        fk.vector({"panda_hand_joint": 0.0})

@@ -64,8 +64,18 @@ class ForwardKinematics:
         for key, value in (values or {}).items():
             sym = key if isinstance(key, km.Symbol) else self._symbol(str(key))
             if sym not in index:
+                joint = self._joint_names.get(str(key))
+                mimic = getattr(joint, "mimic", None)
+                why = (
+                    f" (it mimics {Path(mimic.joint).name}: set that one)"
+                    if mimic is not None
+                    else " (a joint without a DoF of its own)"
+                    if joint is not None and not joint.dofs()
+                    else ""
+                )
                 raise KineverseError(
-                    f"{key!r} is not a DoF of {self.root}; DoFs: {', '.join(self.dof_names())}"
+                    f"{key!r} is not a DoF of {self.root}{why}; DoFs: "
+                    f"{', '.join(self.dof_names())}"
                 )
             q[index[sym]] = value
         return q
