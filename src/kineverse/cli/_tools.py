@@ -140,8 +140,9 @@ def add_commands(commands: Any) -> None:
     echo = commands.add_parser(
         "echo-frames",
         help="print the published frame poses (like ros2 topic echo /tf)",
-        description="Print published frames as JSON lines {frame: [x, y, z, qx, qy, qz, qw]} "
-        "(T_world_frame), one line per message.",
+        description="Print published frames as JSON lines {\"version\": V, \"frames\": "
+        "{frame: [x, y, z, qx, qy, qz, qw]}} (T_world_frame; V: the model version they were "
+        "computed from), one line per message.",
     )
     echo.add_argument("--count", type=int, default=1, help="messages to print (default: 1)")
     echo.add_argument("--root", default="", help="only frames below this path")
