@@ -8,8 +8,11 @@ CPU time: on a loaded machine the wall time mostly waits; the baseline's beside 
 
 ``family_accuracy`` and ``structure_accuracy`` are shares (1.0 = 23/23); ``axis_error_deg``
 is over the joints whose family is right. ``mechanisms.<name>.family`` is the family found
-for the mechanism's named pair (the nut, the piston driven through the crank, the ball's
-3 DoF, the coupler; ``none``: not identifiable, the right answer for the last three).
+for the mechanism's featured pair (the nut: screw; the piston relative to the crank: a
+1-DoF path, path or planar; the ball: spherical; the coupler relative to the ground: path
+or planar), ``pairs`` every scored pair's [truth, ours, baseline], ``structure`` and
+``loops`` [right, of] (tree edges that are joints; joints closing a loop with the right
+family); ``featured_right`` and ``joints_right`` count over ``draws`` noise draws.
 
 Run: ``python bench/estimation_bench.py [--json] [--steps 20] [--seed 0]``
 """
@@ -48,24 +51,42 @@ def _level(row: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _mechanisms(runs: list[dict[str, Any]]) -> dict[str, Any]:
-    by_method = {r["method"]: r["scenes"] for r in runs}
-    out = {}
-    for ours, base in zip(by_method["kineverse"], by_method["baseline"], strict=True):
-        pair = FEATURED[ours["scene"]]
-        mine = next(j for j in ours["joints"] if j["pair"] == pair)
-        theirs = next(j for j in base["joints"] if j["pair"] == pair)
-        out[ours["scene"]] = {
-            "pair": pair,
-            "truth": mine["truth"],
-            "family": mine["family"],
-            "pitch_error": mine.get("pitch_error"),
-            "baseline": theirs["family"],
-            "joints_right": sum(j["correct"] for j in ours["joints"]) / len(ours["joints"]),
-            "baseline_joints_right": sum(j["correct"] for j in base["joints"])
-            / len(base["joints"]),
-        }
+def _mechanisms(draws: list[list[dict[str, Any]]]) -> dict[str, Any]:
+    """Per mechanism, from the first draw: the featured pair's family (ours, the
+    baseline's), every scored pair's, structure and loops; over all draws: how often the
+    featured pair and every pair came out right."""
+    out: dict[str, Any] = {}
+    for k, runs in enumerate(draws):
+        by_method = {r["method"]: r["scenes"] for r in runs}
+        for ours, base in zip(by_method["kineverse"], by_method["baseline"], strict=True):
+            name, pair = ours["scene"], FEATURED[ours["scene"]]
+            mine = next(j for j in ours["joints"] if j["pair"] == pair)
+            theirs = next(j for j in base["joints"] if j["pair"] == pair)
+            if k == 0:
+                out[name] = {
+                    "pair": pair,
+                    "truth": mine["truth"],
+                    "family": mine["family"],
+                    "pitch_error": mine.get("pitch_error"),
+                    "centre_error_m": mine.get("centre_m"),
+                    "baseline": theirs["family"],
+                    "pairs": {j["pair"]: [j["truth"], j["family"], b["family"]]
+                              for j, b in zip(ours["joints"], base["joints"], strict=True)},
+                    "structure": ours["structure"], "baseline_structure": base["structure"],
+                    "loops": ours["loops"], "baseline_loops": base["loops"],
+                    "draws": len(draws), "featured_right": 0, "baseline_featured_right": 0,
+                    "joints_right": 0.0, "baseline_joints_right": 0.0,
+                }  # fmt: skip
+            row = out[name]
+            row["featured_right"] += int(mine["correct"])
+            row["baseline_featured_right"] += int(theirs["correct"])
+            row["joints_right"] += _share(ours["joints"]) / len(draws)
+            row["baseline_joints_right"] += _share(base["joints"]) / len(draws)
     return out
+
+
+def _share(joints: list[dict[str, Any]]) -> float:
+    return sum(j["correct"] for j in joints) / len(joints)
 
 
 def _fit_ms(families: tuple[str, ...], repeat: int = 5) -> tuple[float, float]:
@@ -80,11 +101,11 @@ def _fit_ms(families: tuple[str, ...], repeat: int = 5) -> tuple[float, float]:
     return statistics.median(wall) * 1e3, statistics.median(cpu) * 1e3
 
 
-def run(steps: int, seed: int, progress: bool, scope: str) -> dict[str, Any]:
+def run(steps: int, seed: int, progress: bool, scope: str, draws: int = 5) -> dict[str, Any]:
     levels = levels_with_outliers(DEFAULT_LEVELS, 0.1)
     kitchen = evaluate(levels, ["kitchen"], steps, seed, progress, scope)
     rows = aggregate(kitchen)
-    mech = evaluate([TARGET], ["mechanisms"], steps, seed, progress)
+    mech = [evaluate([TARGET], ["mechanisms"], steps, seed + k, False) for k in range(draws)]
     (wall, cpu), (base_wall, base_cpu) = _fit_ms(FULL), _fit_ms(BASELINE)
     return {
         "kitchen": {
@@ -111,11 +132,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20, help="observations per joint motion")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--draws", type=int, default=5, help="noise draws of the mechanisms (seeds from --seed)"
+    )
+    parser.add_argument(
         "--kitchen", choices=("subtrees", "whole"), default="subtrees",
         help="the kitchen per articulated sub-tree or as one scene of 24 parts",
     )  # fmt: skip
     args = parser.parse_args()
-    result = run(args.steps, args.seed, progress=not args.json, scope=args.kitchen)
+    result = run(args.steps, args.seed, not args.json, args.kitchen, args.draws)
     print(json.dumps(result) if args.json else json.dumps(result, indent=1))
 
 

@@ -81,9 +81,15 @@ def test_a_tiny_demo_writes_table_plots_and_summary(tmp_path, capsys):
     labels = ("5 mm + 2°", "5 mm + 2° + 10% outliers")
     methods = ("kineverse", "baseline")
     assert {(r["method"], r["label"]) for r in rows} == {(m, lb) for m in methods for lb in labels}
-    assert all(r["family"][1] == 12 for r in rows)  # the four mechanisms' scored pairs
+    assert all(r["family"][1] == 13 for r in rows)  # the four mechanisms' scored pairs
+    by = {(r["method"], r["label"]): r for r in rows}
+    for label in labels:  # the richer families never lose what the baseline's explain
+        ours, base = by[("kineverse", label)], by[("baseline", label)]
+        assert ours["baseline_kinds"][0] >= base["baseline_kinds"][0]
+        assert ours["family"][0] > base["family"][0] and ours["honest"] == [13, 13]
     table = (out / "estimation.md").read_text()
     assert "| 5 mm + 2° | kineverse |" in table and "crank-piston" in table
+    assert "| ball | base-ball | spherical | spherical ✓ | none ✗ |" in table
     for name in ("estimation_levels.png", "estimation_scenes.png", "summary.json"):
         assert (out / name).stat().st_size > 1000
     assert cli(["demo", "estimation", "--only", "nope"]) == 1

@@ -85,7 +85,8 @@ def _print_table(result: Any) -> None:
             if "axis_deg" in fit.std:
                 text += f" (1σ {fit.std['axis_deg']:.2f}°)"
         if fit.origin is not None:
-            text += f", through {np.round(fit.origin, 3).tolist()} m"
+            where = "about" if fit.family == "spherical" else "through"
+            text += f", {where} {np.round(fit.origin, 3).tolist()} m"
         if fit.family == "screw":
             text += f", pitch {fit.pitch:.4f} m/rad"
         q = fit.values[fit.inliers]
@@ -93,6 +94,8 @@ def _print_table(result: Any) -> None:
             lo, hi = q.min(axis=0), q.max(axis=0)
             text += f", x [{lo[0]:.3f}, {hi[0]:.3f}] m, y [{lo[1]:.3f}, {hi[1]:.3f}] m"
             text += f", θ [{lo[2]:.3f}, {hi[2]:.3f}] rad"
+        elif fit.family == "spherical" and len(q):
+            text += f", turning up to {np.linalg.norm(q, axis=1).max():.3f} rad from the rest"
         elif fit.family != "fixed" and len(q):
             unit = {"prismatic": "m", "path": "(s along the path)"}.get(fit.family, "rad")
             text += f", range [{q.min():.3f}, {q.max():.3f}] {unit}"
@@ -207,7 +210,7 @@ def add_commands(commands: Any) -> None:
         "estimate",
         help="learn an articulation model from observed poses (JSON lines or MCAP)",
         description="Fit every joint family (fixed, prismatic, revolute, screw, planar, "
-        "and a generic 1-DoF path) "
+        "spherical and a generic 1-DoF path) "
         "between every pair of "
         "observed parts (sample consensus, robust least squares, BIC), take the minimum "
         "spanning tree as the structure and print each edge; optionally save the learned "
@@ -235,11 +238,11 @@ def add_commands(commands: Any) -> None:
     )  # fmt: skip
     p.add_argument(
         "--sigma-position", type=float, default=None, metavar="M",
-        help="observation noise, position [m] (default: the file's sigma, else 0.005)",
+        help="observation noise, position [m] per axis (default: the file's sigma, else 0.005)",
     )  # fmt: skip
     p.add_argument(
         "--sigma-deg", type=float, default=None, metavar="DEG",
-        help="observation noise, rotation [deg] (default: the file's sigma, else 2)",
+        help="observation noise, rotation [deg] per axis (default: the file's sigma, else 2)",
     )  # fmt: skip
     p.add_argument(
         "--prefix", default=None, help="model path of the learned object (default: file stem)"

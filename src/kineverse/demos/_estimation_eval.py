@@ -11,22 +11,21 @@ from typing import Any
 import numpy as np
 
 from ..estimation import FAMILIES, Articulation, Noise, estimate_articulation
-from ._estimation_truth import Relation, Scene
+from ._estimation_truth import BASELINE_KINDS, Relation, Scene
 from ._tracker_protocol import noise as noise_transforms
 
 __all__ = ["BASELINE", "FULL", "Level", "observe", "run_scene"]
 
 FULL = tuple(FAMILIES)  # every family Kineverse fits
-BASELINE = ("fixed", "prismatic", "revolute")  # Sturm et al.'s parametric models
-#: families that may claim a 1-DoF motion no joint family describes, or several DoF
-_GENERIC = {"path": ("spline", "path"), "multi": ("ball", "spherical")}
+BASELINE = BASELINE_KINDS  # Sturm et al.'s parametric models
 _FLOOR = 1e-4  # the noise the estimator is told where the observations have none
 
 
 @dataclass(frozen=True)
 class Level:
-    """Observation noise: ``mm`` and ``deg`` (1σ of the tracker's noise model) and the
-    share of ``outliers`` (poses replaced by a random one)."""
+    """Observation noise: ``mm`` and ``deg`` (1σ of the tracker's noise model: the length
+    of a translation along a random direction and the angle of a rotation about a random
+    axis) and the share of ``outliers`` (poses replaced by a random one)."""
 
     mm: float
     deg: float
@@ -39,8 +38,11 @@ class Level:
 
     @property
     def noise(self) -> Noise:
-        rotation = max(float(np.radians(self.deg)), _FLOOR)
-        return Noise(position=max(self.mm * 1e-3, _FLOOR), rotation=rotation)
+        """The estimator's :class:`~kineverse.estimation.Noise`, which is per axis: the
+        tracker's σ spread over three axes, σ/√3 each (its RMS length is σ)."""
+        per_axis = 1 / np.sqrt(3.0)
+        rotation = max(float(np.radians(self.deg)) * per_axis, _FLOOR)
+        return Noise(position=max(self.mm * 1e-3 * per_axis, _FLOOR), rotation=rotation)
 
 
 def observe(
@@ -88,12 +90,14 @@ def score_joint(result: Articulation, rel: Relation, outliers: np.ndarray) -> di
     key = (rel.a, rel.b) if (rel.a, rel.b) in result.pairs else (rel.b, rel.a)
     edge = result.pairs[key]
     fit, family = edge.fit, edge.family
-    if rel.joint:
-        correct = family == rel.family
-    else:  # a 1-DoF path or several DoF: not identifiable, or a family made for it
-        correct = family is None or family in _GENERIC.get(rel.family, ())
+    correct = rel.describes(family)
+    # honest: right, or reported not identifiable (never a wrong joint)
     row: dict[str, Any] = {"pair": f"{rel.a}-{rel.b}", "truth": rel.family,
-                           "family": family or "none", "correct": bool(correct)}  # fmt: skip
+                           "family": family or "none", "correct": bool(correct),
+                           "honest": bool(correct or family is None)}  # fmt: skip
+    if fit is not None and correct and rel.family == "spherical" and fit.origin is not None:
+        centre = rel.point_a if edge.parent == rel.a else rel.point_b
+        row["centre_m"] = float(np.linalg.norm(fit.origin - centre))
     if fit is None or not correct or rel.axis_a is None:
         return row
     forward = edge.parent == rel.a
@@ -112,12 +116,26 @@ def score_joint(result: Articulation, rel: Relation, outliers: np.ndarray) -> di
 
 
 def _structure(scene: Scene, result: Articulation) -> tuple[int, int]:
+    """Tree edges right: those that are one of the scene's joints (whatever family was
+    found for it) and identifiable. In a closed chain any spanning tree of its joints is
+    right; an edge across the loop (a 1-DoF path) or between parts two joints apart is
+    wrong even where it is reported not identifiable (the tree then has a hole)."""
     right = 0
     for e in result.edges:
         rel = scene.truth.get(frozenset((e.parent, e.child)))
-        joint = rel is not None and rel.joint
-        right += int(joint == e.identifiable)
+        right += int(rel is not None and rel.joint and e.identifiable)
     return right, len(result.edges)
+
+
+def _loops(scene: Scene, result: Articulation) -> tuple[int, int]:
+    """The joints that close a loop (not in the tree) whose pair has the right family."""
+    tree = {frozenset((e.parent, e.child)) for e in result.edges}
+    closing = [r for k, r in scene.truth.items() if r.joint and r.evaluated and k not in tree]
+    right = 0
+    for rel in closing:
+        key = (rel.a, rel.b) if (rel.a, rel.b) in result.pairs else (rel.b, rel.a)
+        right += int(rel.describes(result.pairs[key].family))
+    return right, len(closing)
 
 
 def run_scene(scene: Scene, level: Level, families: tuple[str, ...], seed: int) -> dict[str, Any]:
@@ -135,5 +153,6 @@ def run_scene(scene: Scene, level: Level, families: tuple[str, ...], seed: int) 
         "pairs": len(result.pairs),
         "seconds": seconds,
         "structure": [right, edges],
+        "loops": list(_loops(scene, result)),
         "joints": [score_joint(result, rel, outliers) for rel in scene.joints],
     }

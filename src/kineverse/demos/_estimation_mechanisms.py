@@ -1,6 +1,13 @@
 """The gallery's mechanisms as estimation scenes, in closed form with the gallery's
 dimensions: the screw (nut on a thread, pitch 0.01 m/rad), the crank-slider (its piston),
-the ball joint (3 DoF) and the four-bar linkage (its coupler)."""
+the ball joint (3 DoF) and the four-bar linkage (its coupler).
+
+The crank-slider and the four-bar are closed chains: four parts, four joints, so a
+spanning tree holds three of them and the fourth closes the loop. Every joint is scored
+as a pair; a tree edge is right when it is one of the joints (any three of the four).
+The pairs across the loop are 1-DoF paths that no joint family describes: the piston
+relative to the crank, the rod relative to the base, the coupler relative to the ground
+(all planar motions, which the planar family describes too, with two DoF to spare)."""
 
 from __future__ import annotations
 
@@ -17,6 +24,10 @@ SCREW_PITCH = 0.01  # m/rad, the gallery's screw
 #: crank, the ball's 3 DoF, the coupler)
 FEATURED = {"screw": "base-nut", "crank_slider": "crank-piston", "ball": "base-ball",
             "four_bar": "ground-coupler"}  # fmt: skip
+#: the crank-slider's crank turns this many revolutions (an engine's motion), 2 · steps
+#: observations each: the rod–piston pin turns only ±19.5° (crank 5 cm, rod 15 cm), and
+#: one revolution at 10 mm + 5° leaves it within the noise in most observations
+CRANK_TURNS = 2
 _Y, _Z = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
 _O = np.zeros(3)
 
@@ -53,7 +64,7 @@ def screw(steps: int) -> Scene:
 
 
 def crank_slider(steps: int) -> Scene:
-    theta = strokes(2 * steps, 0.0, 2 * np.pi)  # one revolution and back
+    theta = np.linspace(0.0, CRANK_TURNS * 2 * np.pi, CRANK_TURNS * 2 * steps)
     pin = np.stack([CRANK_R * np.sin(theta), 0 * theta, CRANK_R * np.cos(theta)], axis=1)
     height = CRANK_R * np.cos(theta) + np.sqrt(ROD_D**2 - (CRANK_R * np.sin(theta)) ** 2)
     tilt = np.arctan2(-pin[:, 0], height - pin[:, 2])
@@ -70,8 +81,8 @@ def crank_slider(steps: int) -> Scene:
         _revolute("crank", "rod", _Y, np.array([0, 0, CRANK_R]), _O, tilt - theta),
         _revolute("rod", "piston", _Y, top, _O, -tilt),
         Relation("base", "piston", "prismatic", _Z, None, _Z, None, 0.0, height, True),
-        Relation("crank", "piston", "path", values=theta, evaluated=True),
-        Relation("base", "rod", "path", values=theta),
+        Relation("crank", "piston", "path", values=theta, evaluated=True, planar=True),
+        Relation("base", "rod", "path", values=theta, evaluated=True, planar=True),
     ]
     return Scene("crank_slider", "mechanisms", poses, "base",
                  {frozenset((r.a, r.b)): r for r in relations})  # fmt: skip
@@ -83,7 +94,8 @@ def ball(steps: int) -> Scene:
     ball = _rot(np.array([1.0, 0, 0]), 0.5 * np.sin(t))
     ball = ball @ _rot(_Y, 0.5 * np.sin(2 * t + 1)) @ _rot(_Z, 0.6 * np.sin(3 * t))
     ball = _move(ball, np.array([0.3, 0.0, 0.0]))
-    rel = Relation("base", "ball", "multi", evaluated=True)
+    centre = np.array([0.3, 0.0, 0.0])
+    rel = Relation("base", "ball", "spherical", None, centre, None, _O, evaluated=True)
     return Scene("ball", "mechanisms", {"base": _still(len(t)), "ball": ball}, "base",
                  {frozenset(("base", "ball")): rel})  # fmt: skip
 
@@ -103,8 +115,8 @@ def four_bar(steps: int) -> Scene:
         _revolute("crank", "coupler", _Z, _O, np.array([-fourbar.COUPLER, 0, 0]), phi),
         _revolute("ground", "rocker", _Z, c, np.array([-fourbar.ROCKER, 0, 0]), psi),
         _revolute("coupler", "rocker", _Z, _O, _O, psi - theta - phi),
-        Relation("ground", "coupler", "path", values=theta, evaluated=True),
-        Relation("crank", "rocker", "path", values=theta),
+        Relation("ground", "coupler", "path", values=theta, evaluated=True, planar=True),
+        Relation("crank", "rocker", "path", values=theta, planar=True),
     ]
     return Scene("four_bar", "mechanisms", poses, "ground",
                  {frozenset((r.a, r.b)): r for r in relations})  # fmt: skip

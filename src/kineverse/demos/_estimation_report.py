@@ -7,10 +7,12 @@ from typing import Any
 
 import numpy as np
 
+from ._estimation_truth import BASELINE_KINDS
+
 __all__ = ["aggregate", "plot", "write_table"]
 
 _COLORS = (("kineverse", "tab:blue"), ("baseline", "tab:orange"))
-_METRICS = ("axis_deg", "axis_m", "pitch_error", "value_rms_m", "value_rms_deg")
+_METRICS = ("axis_deg", "axis_m", "pitch_error", "value_rms_m", "value_rms_deg", "centre_m")
 
 
 def _stats(values: list[float]) -> dict[str, float] | None:
@@ -20,8 +22,11 @@ def _stats(values: list[float]) -> dict[str, float] | None:
 
 
 def aggregate(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per (level, method, group): joints whose family is right, the metrics' median
-    and maximum over those, structure (tree edges right), pairs and seconds."""
+    """Per (level, method, group): joints whose family is right (``family``), right or
+    reported not identifiable (``honest``), right among the joints of the baseline's kinds
+    (``baseline_kinds``: fixed, prismatic, revolute), the metrics' median and maximum over
+    the right ones, structure (tree edges right), loop-closing joints right (``loops``),
+    pairs and seconds."""
     out = []
     for run in runs:
         groups: dict[str, list[dict[str, Any]]] = {}
@@ -30,11 +35,15 @@ def aggregate(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
         for group, rows in groups.items():
             joints = [j for s in rows for j in s["joints"]]
             right = sum(j["correct"] for j in joints)
+            kinds = [j for j in joints if j["truth"] in BASELINE_KINDS]
             entry: dict[str, Any] = {
                 "label": run["label"], **run["level"], "method": run["method"], "group": group,
                 "family": [right, len(joints)],
+                "honest": [sum(j["honest"] for j in joints), len(joints)],
+                "baseline_kinds": [sum(j["correct"] for j in kinds), len(kinds)],
                 "structure": [sum(s["structure"][0] for s in rows),
                               sum(s["structure"][1] for s in rows)],
+                "loops": [sum(s["loops"][0] for s in rows), sum(s["loops"][1] for s in rows)],
                 "pairs": sum(s["pairs"] for s in rows),
                 "seconds": sum(s["seconds"] for s in rows),
             }  # fmt: skip
@@ -63,12 +72,17 @@ def write_table(path: FilePath, summary: dict[str, Any]) -> FilePath:
         f"Each joint opened and closed once ({summary['steps']} observations per motion), "
         "observed with the tracker's noise model (a translation of N(0, σ) length along a "
         "random direction and a rotation by N(0, σ) about a random axis, in the part's "
-        "frame); outliers are poses replaced by random ones. *kineverse*: "
+        "frame; the estimator is told σ/√3 per axis); outliers are poses replaced by random "
+        "ones. *kineverse*: "
         f"{', '.join(summary['families']['kineverse'])}; *baseline* (Sturm et al.): "
         f"{', '.join(summary['families']['baseline'])}; same observations, same fitting. "
-        "Pairs that no 1-DoF joint connects (a 1-DoF path, several DoF) are right when "
-        "reported not identifiable. Metrics over the joints whose family is "
-        "right, as median / max. "
+        "*family*: the joint's own family; a 1-DoF path across a closed chain needs the "
+        "path family (or planar, the motion being planar). *honest*: right or reported not "
+        "identifiable (no wrong joint). *baseline's kinds*: family right among the joints "
+        "the baseline's families can explain. *structure*: tree edges that are joints of "
+        "the scene (in a closed chain any spanning tree of its joints); *loops*: joints "
+        "left out of the tree (closing a loop) whose pair has the right family. Metrics "
+        "over the joints whose family is right, as median / max. "
         + (
             "The kitchen is one scene: its root link and the 23 parts its joints move."
             if summary.get("kitchen") == "whole"
@@ -82,18 +96,19 @@ def write_table(path: FilePath, summary: dict[str, Any]) -> FilePath:
         lines += [
             f"## {group}",
             "",
-            "| noise | method | family | axis error [°] | axis position [mm] | "
-            "pitch error [mm/rad] | joint RMS prismatic [mm] | joint RMS revolute [°] | "
-            "structure | pairs | time [s] |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| noise | method | family | honest | baseline's kinds | axis error [°] | "
+            "axis position [mm] | pitch error [mm/rad] | joint RMS prismatic [mm] | "
+            "joint RMS revolute [°] | structure | loops | pairs | time [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in (r for r in rows if r["group"] == group):
             lines.append(
                 f"| {r['label']} | {r['method']} | {_frac(r['family'])} | "
+                f"{_frac(r['honest'])} | {_frac(r['baseline_kinds'])} | "
                 f"{_fmt(r['axis_deg'])} | {_fmt(r['axis_m'], 1e3, 1)} | "
                 f"{_fmt(r['pitch_error'], 1e3)} | {_fmt(r['value_rms_m'], 1e3, 1)} | "
-                f"{_fmt(r['value_rms_deg'])} | {_frac(r['structure'])} | {r['pairs']} | "
-                f"{r['seconds']:.1f} |"
+                f"{_fmt(r['value_rms_deg'])} | {_frac(r['structure'])} | "
+                f"{_frac(r['loops'])} | {r['pairs']} | {r['seconds']:.1f} |"
             )
         lines.append("")
     last = [run for run in summary["runs"] if run["label"] == summary["runs"][-1]["label"]]

@@ -7,7 +7,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Relation", "Scene", "strokes"]
+__all__ = ["BASELINE_KINDS", "JOINTS", "Relation", "Scene", "strokes"]
+
+#: the families of a single joint between two parts
+JOINTS = ("fixed", "prismatic", "revolute", "screw", "spherical")
+#: the joints the Sturm-style baseline's families explain
+BASELINE_KINDS = ("fixed", "prismatic", "revolute")
 
 
 def strokes(n: int, lo: float, hi: float) -> np.ndarray:
@@ -19,10 +24,13 @@ def strokes(n: int, lo: float, hi: float) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class Relation:
     """What parts ``a`` and ``b`` truly are to each other: ``family`` (fixed, prismatic,
-    revolute, screw; ``path`` for a 1-DoF motion none of them is; ``multi`` for more than
-    one DoF), the axis and a point on it in a's frame (``axis_a``, ``point_a``) and in b's
+    revolute, screw, spherical; ``path`` for a 1-DoF motion none of them is, e.g. across a
+    closed chain; ``multi`` for more than one DoF through several joints), the axis and a
+    point on it (spherical: the centre) in a's frame (``axis_a``, ``point_a``) and in b's
     (``axis_b``, ``point_b``), ``pitch`` [m/rad] and the joint ``values`` over time;
-    ``evaluated``: one of the scene's joints, scored (a joint's own parent and child)."""
+    ``evaluated``: one of the scene's joints, scored (a joint's own parent and child, or a
+    featured relation of a mechanism); ``planar``: the motion stays in a plane (a planar
+    mechanism's path, which the planar family describes too, with two DoF to spare)."""
 
     a: str
     b: str
@@ -34,11 +42,19 @@ class Relation:
     pitch: float = 0.0
     values: np.ndarray | None = None
     evaluated: bool = False
+    planar: bool = False
 
     @property
     def joint(self) -> bool:
         """Whether a joint of a candidate family connects the two parts."""
-        return self.family in ("fixed", "prismatic", "revolute", "screw")
+        return self.family in JOINTS
+
+    def describes(self, family: str | None) -> bool:
+        """Whether an estimate of ``family`` (None: not identifiable) is right: a joint's own
+        family; for a path the path family (or planar for a planar motion)."""
+        if self.joint:
+            return family == self.family
+        return self.family == "path" and (family == "path" or (self.planar and family == "planar"))
 
 
 @dataclass(frozen=True, eq=False)

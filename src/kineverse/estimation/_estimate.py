@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import EstimationError
+from ._ball import invert as invert_spherical
 from ._consensus import values
 from ._families import (
     DOFS,
@@ -22,6 +23,7 @@ from ._families import (
     chi2,
     errors,
     fit_family,
+    simplest,
 )
 from ._observations import relative_poses, validate_observations
 from ._pairs import compound_pairs, moving, wild_steps
@@ -31,7 +33,7 @@ __all__ = ["Articulation", "Edge", "estimate_articulation"]
 _MIN_INLIERS = 0.5
 _MAX_AXIS_STD_DEG = 10.0
 _MIN_MOVING = 3  # inlier observations away from the rest pose
-_LATE = ("planar", "path")  # fitted only if they could beat the 1-DoF families' best
+_LATE = ("planar", "spherical", "path")  # fitted only if they could beat the 1-DoF ones' best
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,7 +91,10 @@ def _doubt(fit: FamilyFit, noise: Noise) -> str:
     moved = (chi2(errors(rest, fit.poses()), noise) > TRUNCATION) & fit.inliers
     if moved.sum() < _MIN_MOVING:
         return f"no significant motion for a {fit.family} joint (beyond the noise)"
-    if fit.family != "path" and not fit.std.get("axis_deg", np.inf) < _MAX_AXIS_STD_DEG:
+    if (
+        fit.family not in ("path", "spherical")
+        and not fit.std.get("axis_deg", np.inf) < _MAX_AXIS_STD_DEG
+    ):
         return f"the {fit.family} axis is not determined (1σ {fit.std['axis_deg']:.3g}°)"
     return ""
 
@@ -122,7 +127,7 @@ def _select(
                 fits[family] = fit
     if not fits:
         return Edge(parent, child, None, {}, False, "no family shows enough motion to fit")
-    best = min(fits.values(), key=lambda f: f.bic)
+    best = simplest(min(fits.values(), key=lambda f: f.bic), fits)
     why = _doubt(best, noise)
     fixed = fits.get("fixed")
     if why and fixed is not None and not _doubt(fixed, noise):
@@ -142,11 +147,12 @@ def _may_win(
     noise: Noise,
     wild: np.ndarray | None,
 ) -> bool:
-    """Whether ``family`` (planar or path) could beat the best 1-DoF fit so far. It pays
+    """Whether ``family`` (planar, spherical or path) could beat the best 1-DoF fit so far. It pays
     Δk · log n more in the BIC (gaining at most ~1 per extra parameter on inliers, the
     noise), Δd · log n for each moving observation the best fit explains, and gains at
     most ``TRUNCATION`` per observation that moves but the best fit leaves an outlier
-    (not counting ``wild`` steps, outliers of a part)."""
+    (not counting ``wild`` steps, outliers of a part) and at most the best fit's
+    :func:`_excess` on its inliers."""
     best = min(fits.values(), key=lambda f: f.bic)
     motion = moving(rel, best.offset if best.family != "path" else best.poses()[0], noise, wild)
     if wild is not None:
@@ -156,7 +162,16 @@ def _may_win(
     log_n = float(np.log(len(rel)))
     price = (PARAMS[family] - PARAMS[best.family]) * (log_n - 1)
     price += (DOFS[family] - DOFS[best.family]) * log_n * explained
-    return unexplained * TRUNCATION > price
+    return unexplained * TRUNCATION + _excess(best, noise) > price
+
+
+def _excess(fit: FamilyFit, noise: Noise) -> float:
+    """How much more the inliers of ``fit`` cost than the noise explains, beyond 3σ of
+    chance: their χ² minus (6 − d) each. A structured residual (a revolute fitted to a
+    crank-slider's piston seen from the crank) that a richer family may explain."""
+    s = chi2(fit.residuals[fit.inliers], noise)
+    dof = 6 - DOFS[fit.family]
+    return max(0.0, float(s.sum() - dof * len(s) - 3 * np.sqrt(2 * dof * len(s))))
 
 
 def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:
@@ -187,6 +202,10 @@ def _invert(edge: Edge) -> Edge:
 
 
 def _invert_fit(fit: FamilyFit) -> FamilyFit:
+    if fit.family == "spherical":
+        assert fit.origin is not None
+        inv, centre, q = invert_spherical(fit.origin, fit.offset, fit.values)
+        return replace(fit, offset=inv, origin=centre, values=q)
     inv = np.linalg.inv(fit.offset)
     axis = origin = None
     if fit.axis is not None:

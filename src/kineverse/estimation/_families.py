@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._consensus import TRUNCATION, chi2, consensus, errors, predict, values
+from ._ball import fit_spherical, rebase, spherical_poses
+from ._consensus import TRUNCATION, chi2, consensus, errors, values
+from ._consensus import predict as _predict
 from ._pairs import moving
 from ._path import KNOTS, fit_path, path_poses
 from ._refine import refine
@@ -27,16 +29,22 @@ __all__ = [
     "chi2",
     "errors",
     "fit_family",
+    "simplest",
 ]
 
-FAMILIES = ("fixed", "prismatic", "revolute", "screw", "planar", "path")
+FAMILIES = ("fixed", "prismatic", "revolute", "screw", "planar", "spherical", "path")
 """The joint families :func:`fit_family` knows."""
 
 # parameters for the BIC: the rest pose F (6) and the family's own (axis 2, origin line 2,
-# pitch 1, plane normal 2); each observation that moves also pays for its joint values
-PARAMS = {"fixed": 6, "prismatic": 8, "revolute": 10, "screw": 11, "planar": 8, "path": 6 * KNOTS}
-DOFS = {"fixed": 0, "prismatic": 1, "revolute": 1, "screw": 1, "planar": 3, "path": 1}
+# pitch 1, plane normal 2, centre 3); each observation that moves also pays for its joint values
+PARAMS = {"fixed": 6, "prismatic": 8, "revolute": 10, "screw": 11, "planar": 8, "spherical": 9,
+          "path": 6 * KNOTS}  # fmt: skip
+DOFS = {"fixed": 0, "prismatic": 1, "revolute": 1, "screw": 1, "planar": 3, "spherical": 3,
+        "path": 1}  # fmt: skip
 _SAMPLES = 30
+_SIGNIFICANT = 3.0  # σ an extending family's extra parameter must differ from the nested value
+_EXPLAINS_MORE = 0.2  # share of the observations
+_UNDETERMINED_DEG = 10.0  # an axis of this 1σ does not identify a joint (as in _estimate)
 
 
 @dataclass(frozen=True)
@@ -56,10 +64,12 @@ class FamilyFit:
 
     ``axis`` (unit, parent frame; the plane's normal for planar; None for fixed),
     ``origin`` (a point on the axis, parent frame; revolute and screw only, the point
-    nearest the parent's origin), ``pitch`` [m/rad] (screw), ``offset`` (T at q = 0),
+    nearest the parent's origin; spherical: the centre), ``pitch`` [m/rad] (screw),
+    ``offset`` (T at q = 0),
     ``values`` (q per observation, 0 at the rest: the pose that explains most of them;
     m or rad; for planar (n, 3) rows x, y, θ along the plane axes that
-    :meth:`~kineverse.kinematics.PlanarJoint.plane_axes` gives for the normal),
+    :meth:`~kineverse.kinematics.PlanarJoint.plane_axes` gives for the normal; for
+    spherical (n, 3) rotation vectors about the centre, see :mod:`._ball`),
     ``residuals`` ((n, 2): position [m], rotation [rad] error per observation),
     ``inliers``, ``cost`` (−2 log-likelihood up to a constant, outliers truncated at
     χ²₆(0.999); for a moving family each observation that the rest pose q = 0 does not
@@ -95,6 +105,48 @@ class FamilyFit:
             out = path_poses(self.offset, self.controls, q)
             return np.linalg.inv(out) if self.inverse else out
         return predict(self.family, self.axis, self.origin, self.pitch, self.offset, q)
+
+
+def predict(family, axis, origin, pitch, offset, q) -> np.ndarray:
+    """(n, 4, 4): the poses ``family`` predicts at joint values ``q`` (see
+    :func:`._consensus.predict`; spherical: :func:`._ball.spherical_poses`)."""
+    if family == "spherical":
+        return spherical_poses(origin, offset, q)
+    return _predict(family, axis, origin, pitch, offset, q)
+
+
+def simplest(best: FamilyFit, fits: dict[str, FamilyFit]) -> FamilyFit:
+    """The selected fit among ``fits`` given ``best`` (the lowest BIC):
+
+    * a fit that leaves :data:`_EXPLAINS_MORE` more of the observations unexplained than
+      another family does is not the better explanation: the family of the lowest BIC
+      among those explaining the most is taken (the BIC charges every joint value of every
+      moving observation log n, so a 3-DoF family explaining everything can lose to a
+      1-DoF one that calls a third of it outliers);
+    * a rotation about an undetermined axis (1σ beyond 10°: a short arc of a large radius)
+      is the translation it approximates where the prismatic fit explains as much;
+    * a screw whose pitch is within 3σ of zero is its revolute (the BIC takes one more
+      parameter when it lowers the cost by log n, about 2σ: on a revolute joint the screw
+      would win one fit in 30–100 by chance)."""
+    most = max(float(f.inliers.mean()) for f in fits.values())
+    if best.inliers.mean() < most - _EXPLAINS_MORE:
+        best = min(
+            (f for f in fits.values() if f.inliers.mean() >= most - _EXPLAINS_MORE),
+            key=lambda f: f.bic,
+        )
+    prismatic = fits.get("prismatic")
+    if (
+        best.family in ("revolute", "screw")
+        and prismatic is not None
+        and not best.std.get("axis_deg", np.inf) < _UNDETERMINED_DEG
+        and prismatic.inliers.mean() >= best.inliers.mean() - 0.05
+    ):
+        return prismatic
+    revolute = fits.get("revolute")
+    if best.family == "screw" and revolute is not None:
+        if abs(best.pitch) < _SIGNIFICANT * best.std.get("pitch", np.inf):
+            return revolute
+    return best
 
 
 def _fit_fixed(obs: np.ndarray, noise: Noise, rng: np.random.Generator) -> tuple:
@@ -173,6 +225,11 @@ def fit_family(
             if path is None:
                 return None
             offset, controls, q, std = rest, path.controls, path.q, path.std
+        elif family == "spherical":
+            found = fit_spherical(obs, noise, rest, rng, np.flatnonzero(moving(obs, rest, noise)))
+            if found is None:
+                return None
+            origin, offset, q, std = found
         else:
             found = _fit_moving(family, obs, noise, rng, rest)
             if found is None:
@@ -204,7 +261,9 @@ def fit_family(
                 best = (total, pose, q_rest)
         assert best is not None
         rho = best[0]
-        if family != "path":
+        if family == "spherical":  # rotation vectors do not subtract
+            offset, q = best[1], rebase(q, best[2])
+        elif family != "path":
             offset, q = best[1], q - best[2]
     cost = float(rho.sum())
     k = PARAMS[family]

@@ -7,6 +7,7 @@ import numpy as np
 from ..errors import EstimationError
 from ..kinematics import (
     ArticulatedObject,
+    BallJoint,
     Connect,
     FixedJoint,
     Joint,
@@ -20,7 +21,9 @@ from ..kinematics import (
 )
 from ..model import Append, Change, Create, Model, Path, PathLike
 from ._estimate import Articulation, Edge
+from ._families import FamilyFit
 from ._path import breaks, power_form
+from ._se3 import rotvec_matrix
 
 __all__ = ["add_articulation", "articulation_operations"]
 
@@ -53,6 +56,8 @@ def _joints(edge: Edge, prefix: Path) -> list[tuple[str, Joint]]:
             (pivot, plane),
             (edge.child, FixedJoint(f"{name}__offset", links / pivot, child, origin=rotation)),
         ]
+    if fit.family == "spherical":  # a ball joint at the centre, then the offset to the part
+        return _ball(fit, name, parent, child, links / f"{edge.child}__ball")
     q = fit.values[fit.inliers]
     limits = Limits(lower=float(q.min()), upper=float(q.max()))
     if fit.family == "path":  # F · M(s), or seen from the child M(s)⁻¹ · F⁻¹
@@ -92,6 +97,22 @@ def _joints(edge: Edge, prefix: Path) -> list[tuple[str, Joint]]:
     return [
         (pivot, moving),
         (edge.child, FixedJoint(f"{name}__offset", links / pivot, child, origin=offset)),
+    ]
+
+
+def _ball(
+    fit: FamilyFit, name: str, parent: Path, child: Path, pivot: Path
+) -> list[tuple[str, Joint]]:
+    """A :class:`~kineverse.kinematics.BallJoint` at the centre whose ``cone_limit`` is the
+    largest observed tilt of the pivot's z axis, then the fixed offset to the part."""
+    assert fit.origin is not None
+    tilt = [rotvec_matrix(w)[2, 2] for w in fit.values[fit.inliers]]
+    cone = float(np.arccos(np.clip(tilt, -1.0, 1.0)).max()) if tilt else None
+    ball = BallJoint(name, parent, pivot, origin=_translation(fit.origin), cone_limit=cone)
+    offset = _translation(-fit.origin) @ fit.offset
+    return [
+        (pivot.name, ball),
+        (child.name, FixedJoint(f"{name}__offset", pivot, child, origin=offset)),
     ]
 
 

@@ -35,14 +35,15 @@ def moving(
     rel: np.ndarray, rest: np.ndarray, noise, ignore: np.ndarray | None = None
 ) -> np.ndarray:
     """(n,) bool: where the (n, 4, 4) relative poses ``rel`` move away from ``rest``
-    beyond the noise, median-filtered over :data:`_WINDOW` time steps; steps in
+    beyond the noise, median-filtered over :data:`_WINDOW` time steps (the ends padded by
+    reflection: repeating an end would make one outlier there a run of motion); steps in
     ``ignore`` (outliers) take their neighbours' verdict."""
     far = chi2(errors(np.repeat(rest[None], len(rel), 0), rel), noise) > TRUNCATION
     values = far.astype(float)
     if ignore is not None and ignore.any() and not ignore.all():
         values[ignore] = np.nan
     pad = _WINDOW // 2
-    windows = np.lib.stride_tricks.sliding_window_view(np.pad(values, pad, mode="edge"), _WINDOW)
+    windows = np.lib.stride_tricks.sliding_window_view(np.pad(values, pad, mode="reflect"), _WINDOW)
     if not np.isnan(values).any():
         return np.median(windows, axis=1) > 0.5
     with warnings.catch_warnings():
@@ -108,10 +109,12 @@ def compound_pairs(
 
 def _touches(x: np.ndarray, y: np.ndarray) -> bool:
     """Every run of True in ``x`` overlaps ``y`` (within two steps): the same motions,
-    whatever the noise threshold trims off their ends."""
+    whatever the noise threshold trims off their ends. Single steps are not runs (what the
+    median filter leaves of an outlier next to a series' end or another outlier)."""
     grown = y.copy()
     for shift in (1, 2):
         grown[shift:] |= y[:-shift]
         grown[:-shift] |= y[shift:]
     edges = np.flatnonzero(np.diff(np.r_[0, x.astype(np.int8), 0]))
-    return all(grown[start:end].any() for start, end in zip(edges[::2], edges[1::2], strict=True))
+    runs = zip(edges[::2], edges[1::2], strict=True)
+    return all(grown[start:end].any() for start, end in runs if end - start > 1)
