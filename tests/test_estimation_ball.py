@@ -38,7 +38,7 @@ def ball_scene(rng, n=80, outliers=0.0):
     base = pose((0.2, -0.1, 0.3), (1.0, 0.5, 0.2))
     t = np.linspace(0, 2 * np.pi, n)
     w = np.c_[0.5 * np.sin(t), 0.5 * np.sin(2 * t + 1), 0.6 * np.sin(3 * t)]
-    rest = pose((0, 0, 0.4), CENTRE + [0.05, 0, 0])
+    rest = pose((0, 0, 0.4), CENTRE + np.array([0.05, 0, 0]))
     part = np.stack([pose(v, CENTRE) @ pose((0, 0, 0), -CENTRE) @ rest for v in w])
     obs = {"base": noisy(np.repeat(base[None], n, 0), rng, outliers)}
     obs["part"] = noisy(base @ part, rng, outliers)
@@ -71,7 +71,8 @@ def test_the_ball_is_written_as_a_ball_joint_that_replays_the_fit(root):
     fk = ForwardKinematics(model, "obj")
     predicted = edge.fit.poses()
     for i in range(0, 80, 9):
-        poses = dict(zip(fk.links, fk(fk.vector(dict(zip(fk.symbols, edge.fit.values[i]))))))
+        q = fk.vector(dict(zip(fk.symbols, edge.fit.values[i], strict=True)))
+        poses = dict(zip(fk.links, fk(q), strict=True))
         rel = np.linalg.inv(poses[edge.parent]) @ poses[edge.child]
         assert np.allclose(rel, predicted[i], atol=1e-9)
     if root == "part":  # seen from the part, the centre is in the part's frame

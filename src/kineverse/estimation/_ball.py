@@ -99,7 +99,7 @@ def _consensus(obs: np.ndarray, noise: Any, rng: np.random.Generator, moving: np
         found = _centre(obs, sample, noise)
         if found is None:
             continue
-        cost = np.minimum(_centre_error(obs, *found, noise), TRUNCATION).sum()
+        cost = np.minimum(_centre_error(obs, found[0], found[1], noise), TRUNCATION).sum()
         if cost < best_cost:
             best, best_cost = found, cost
     return best

@@ -151,13 +151,16 @@ def _may_win(
     Δk · log n more in the BIC (gaining at most ~1 per extra parameter on inliers, the
     noise), Δd · log n for each moving observation the best fit explains, and gains at
     most ``TRUNCATION`` per observation that moves but the best fit leaves an outlier
-    (not counting ``wild`` steps, outliers of a part) and at most the best fit's
-    :func:`_excess` on its inliers."""
+    next to another such (not counting ``wild`` steps, outliers of a part) and at most
+    the best fit's :func:`_excess` on its inliers."""
     best = min(fits.values(), key=lambda f: f.bic)
     motion = moving(rel, best.offset if best.family != "path" else best.poses()[0], noise, wild)
     if wild is not None:
         motion &= ~wild
-    unexplained = int((motion & ~best.inliers).sum())
+    missed = motion & ~best.inliers
+    # a family that fails to explain a motion misses stretches of it; isolated misses are
+    # the noise's tail (the tracker's noise model puts ~2 % of clean poses past the gate)
+    unexplained = int((missed & (np.r_[missed[1:], False] | np.r_[False, missed[:-1]])).sum())
     explained = int((motion & best.inliers).sum())
     log_n = float(np.log(len(rel)))
     price = (PARAMS[family] - PARAMS[best.family]) * (log_n - 1)
@@ -166,12 +169,12 @@ def _may_win(
 
 
 def _excess(fit: FamilyFit, noise: Noise) -> float:
-    """How much more the inliers of ``fit`` cost than the noise explains, beyond 3σ of
-    chance: their χ² minus (6 − d) each. A structured residual (a revolute fitted to a
-    crank-slider's piston seen from the crank) that a richer family may explain."""
+    """How much more the inliers of ``fit`` cost than the noise explains: their χ² minus
+    (6 − d) each, what a family that fits them exactly leaves. A structured residual (a
+    revolute fitted to a crank-slider's piston seen from the crank) that a richer family
+    may explain; on a right fit it is 0 ± √(2 (6 − d) n)."""
     s = chi2(fit.residuals[fit.inliers], noise)
-    dof = 6 - DOFS[fit.family]
-    return max(0.0, float(s.sum() - dof * len(s) - 3 * np.sqrt(2 * dof * len(s))))
+    return max(0.0, float(s.sum() - (6 - DOFS[fit.family]) * len(s)))
 
 
 def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:
