@@ -1,10 +1,13 @@
 """The spherical family (a ball joint's 3 DoF about a point) and the nested-family rule
 (a screw without a significant pitch is a revolute)."""
 
+import json
+
 import numpy as np
 import pytest
 
-from kineverse.estimation import Noise, add_articulation, estimate_articulation
+from kineverse.cli import main
+from kineverse.estimation import Noise, add_articulation, estimate_articulation, write_observations
 from kineverse.estimation._se3 import rotvec_matrix, screw_poses
 from kineverse.kinematics import BallJoint, ForwardKinematics
 from kineverse.model import Model
@@ -93,3 +96,18 @@ def test_a_revolute_joint_is_never_spherical_nor_a_screw():
         obs["door"] = noisy(door, rng, 0.1)
         edge = estimate_articulation(obs, root="frame", noise=NOISE).edge("door")
         assert edge.family == "revolute", (seed, {f: c.bic for f, c in edge.candidates.items()})
+
+
+def test_kineverse_estimate_reports_and_saves_a_ball_joint(tmp_path, capsys):
+    obs = ball_scene(np.random.default_rng(5))
+    path = tmp_path / "ball.jsonl"
+    write_observations(path, obs, np.arange(80) * 0.1)
+    argv = ["estimate", str(path), "--sigma-position", "0.003", "--sigma-deg", "1.5"]
+    assert main([*argv, "--json", "--out", str(tmp_path / "ball.json")]) == 0
+    (edge,) = json.loads(capsys.readouterr().out)["edges"]
+    assert edge["family"] == "spherical" and len(edge["values"][0]) == 3
+    assert np.linalg.norm(np.array(edge["origin"]) - CENTRE) < 0.01
+    model = Model.load(json.loads((tmp_path / "ball.json").read_text()))
+    assert isinstance(model["ball/joints/part"], BallJoint)
+    assert main(argv) == 0
+    assert "base -> part: spherical, about [0.4" in capsys.readouterr().out

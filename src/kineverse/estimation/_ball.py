@@ -25,23 +25,12 @@ import numpy as np
 from .. import math as km
 from ._consensus import TRUNCATION, chi2, errors
 from ._refine import covariance, solve, whitening
-from ._se3 import rotvec_matrix
+from ._se3 import rotation_vectors, rotvec_matrix
 from ._symbolic import observation_rows
 
-__all__ = ["fit_spherical", "invert", "rebase", "rotation_vectors", "spherical_poses"]
+__all__ = ["fit_spherical", "invert", "rebase", "spherical_poses"]
 
 _SAMPLES = 30
-
-
-def rotation_vectors(r: np.ndarray) -> np.ndarray:
-    """(n, 3) rotation vectors of (n, 3, 3) rotations (the logarithm; angles below π)."""
-    cos = np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-    theta = np.arccos(cos)
-    axial = 0.5 * np.stack(
-        [r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1
-    )
-    scale = np.where(theta < 1e-6, 1.0, theta / np.maximum(np.sin(theta), 1e-9))
-    return axial * scale[:, None]
 
 
 def _exp(w: np.ndarray) -> np.ndarray:

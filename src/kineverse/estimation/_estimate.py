@@ -22,6 +22,7 @@ from ._families import (
     Noise,
     chi2,
     errors,
+    excess,
     fit_family,
     simplest,
 )
@@ -152,7 +153,7 @@ def _may_win(
     noise), Δd · log n for each moving observation the best fit explains, and gains at
     most ``TRUNCATION`` per observation that moves but the best fit leaves an outlier
     next to another such (not counting ``wild`` steps, outliers of a part) and at most
-    the best fit's :func:`_excess` on its inliers."""
+    the best fit's :func:`~._families.excess` on its inliers."""
     best = min(fits.values(), key=lambda f: f.bic)
     motion = moving(rel, best.offset if best.family != "path" else best.poses()[0], noise, wild)
     if wild is not None:
@@ -165,16 +166,7 @@ def _may_win(
     log_n = float(np.log(len(rel)))
     price = (PARAMS[family] - PARAMS[best.family]) * (log_n - 1)
     price += (DOFS[family] - DOFS[best.family]) * log_n * explained
-    return unexplained * TRUNCATION + _excess(best, noise) > price
-
-
-def _excess(fit: FamilyFit, noise: Noise) -> float:
-    """How much more the inliers of ``fit`` cost than the noise explains: their χ² minus
-    (6 − d) each, what a family that fits them exactly leaves. A structured residual (a
-    revolute fitted to a crank-slider's piston seen from the crank) that a richer family
-    may explain; on a right fit it is 0 ± √(2 (6 − d) n)."""
-    s = chi2(fit.residuals[fit.inliers], noise)
-    return max(0.0, float(s.sum() - (6 - DOFS[fit.family]) * len(s)))
+    return unexplained * TRUNCATION + excess(best, noise) > price
 
 
 def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:

@@ -28,6 +28,7 @@ __all__ = [
     "Noise",
     "chi2",
     "errors",
+    "excess",
     "fit_family",
     "simplest",
 ]
@@ -147,6 +148,15 @@ def simplest(best: FamilyFit, fits: dict[str, FamilyFit]) -> FamilyFit:
         if abs(best.pitch) < _SIGNIFICANT * best.std.get("pitch", np.inf):
             return revolute
     return best
+
+
+def excess(fit: FamilyFit, noise: Noise) -> float:
+    """How much more the inliers of ``fit`` cost than the noise explains: their χ² minus
+    (6 − d) each, what a family that fits them exactly leaves. A structured residual (a
+    revolute fitted to a crank-slider's piston seen from the crank) that a richer family
+    may explain; on a right fit it is 0 ± √(2 (6 − d) n)."""
+    s = chi2(fit.residuals[fit.inliers], noise)
+    return max(0.0, float(s.sum() - (6 - DOFS[fit.family]) * len(s)))
 
 
 def _fit_fixed(obs: np.ndarray, noise: Noise, rng: np.random.Generator) -> tuple:

@@ -24,6 +24,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from .. import math as km
 from ._consensus import TRUNCATION
 from ._refine import covariance, solve, whitening
+from ._se3 import rotation_vectors as _log
 from ._se3 import rotvec_matrix
 from ._symbolic import observation_rows
 
@@ -52,17 +53,6 @@ def basis(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     b, db = _basis()
     s = np.clip(s, 0.0, 1.0)
     return np.nan_to_num(b(s)), np.nan_to_num(db(s))
-
-
-def _log(r: np.ndarray) -> np.ndarray:
-    """(n, 3) rotation vectors of (n, 3, 3) rotations (angles below π)."""
-    cos = np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-    theta = np.arccos(cos)
-    vee = 0.5 * np.stack(
-        [r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1
-    )
-    scale = np.where(theta < 1e-6, 1.0, theta / np.maximum(np.sin(theta), 1e-9))
-    return vee * scale[:, None]
 
 
 def local(offset: np.ndarray, obs: np.ndarray) -> np.ndarray:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["angles", "basis", "reference", "rodrigues", "screw_poses", "vee"]
+__all__ = [
+    "angles", "basis", "reference", "rodrigues", "rotation_vectors", "screw_poses", "vee"
+]  # fmt: skip
 
 
 def rodrigues(axis: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -27,6 +29,14 @@ def vee(r: np.ndarray) -> np.ndarray:
     return 0.5 * np.stack(
         [r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=1
     )
+
+
+def rotation_vectors(r: np.ndarray) -> np.ndarray:
+    """(n, 3) rotation vectors of (n, 3, 3) rotations (the logarithm; angles below π)."""
+    cos = np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
+    theta = np.arccos(cos)
+    scale = np.where(theta < 1e-6, 1.0, theta / np.maximum(np.sin(theta), 1e-9))
+    return vee(r) * scale[:, None]
 
 
 def angles(r: np.ndarray) -> np.ndarray:
