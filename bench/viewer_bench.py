@@ -8,17 +8,26 @@ prints the URL, and until the browser (opening the URL as soon as it is printed)
 the scene; once with an empty mesh cache (``cold``) and once with it filled (``warm``).
 ``server_phases_s``: where the server's time goes (since its process started).
 
-``update_hz.pr2_kitchen``: frames per second the browser drew with new poses while every
-DoF changes continuously. Beside it, from the same window (``rates``): ``server_hz``,
-updates the viewer pushed to viser (one atomic message window each); ``wire_hz``,
-windows moving one node that reached the browser's websocket; ``browser_fps``, frames
-WebGL drew. ``model_change_to_view_ms``: a live world, from submitting a new body to the
-model server until the browser shows the new model version, median of 5.
+``update_hz.pr2_kitchen``: pose updates per second the page applied to its scene while
+every DoF changes continuously (``applied_hz``: message windows moving one node that a
+drawn frame applied; see ``_viewer_probe.py``). ``frames_hz.pr2_kitchen``: frames per
+second the browser drew that showed new poses (``browser_fresh_fps``) -- when the page
+draws slower than updates arrive, one frame applies several updates and shows the last.
+Beside them, from the same window (``rates``): ``server_hz``, updates the viewer pushed to
+viser (one atomic message window each); ``received_hz``, such windows that reached the
+page; ``browser_fps``, frames WebGL drew; ``draw_calls_per_frame``. ``idle_fps``: frames
+drawn per second while nothing moves (viser draws on demand, plus a 1 s heartbeat).
+``model_change_to_view_ms``: a live world, from submitting a new body to the model server
+until the browser shows the new model version, median of 5.
 
 The peer (same run, same measures): raw viser moving 100 boxes as fast as the browser
 takes them, the library's own floor on this machine.
 
-Run: ``python bench/viewer_bench.py [--json] [--seconds 5]`` (needs Debian's chromium).
+``--gl``: Chromium's software WebGL, SwiftShader (its default) or Mesa's llvmpipe through
+ANGLE on EGL; ``--lp-threads``: llvmpipe's rasteriser threads (``LP_NUM_THREADS``).
+
+Run: ``python bench/viewer_bench.py [--json] [--seconds 5] [--gl llvmpipe]`` (needs Debian's
+chromium).
 """
 
 from __future__ import annotations
@@ -28,7 +37,6 @@ import json
 import os
 import pathlib
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
@@ -39,8 +47,9 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tests"))
 import kineverse.math as km
-from _viewer_probe import PROBE, WireCounter, rates
-from browser import Page, chromium, drawn, scene_region
+from _viewer_probe import PROBE, probe, rates
+from _viewer_start import first_frame, server_phases, start
+from browser import Page, chromium
 from kineverse.kinematics import Box, RigidBody, Shape, load_urdf
 from kineverse.model import Append, Create, Delete, Model, Set
 from robots import URDFS
@@ -68,22 +77,6 @@ WATCH = """() => {
 }"""
 
 
-PHASES = """
-import time; t0 = time.monotonic(); out = {}
-def mark(name): out[name] = round(time.monotonic() - t0, 3)
-import kineverse.cli, viser; mark("imports")
-from kineverse.cli._view import load_model_file
-from kineverse.model import Model
-from kineverse.viewer import Viewer
-viewer = Viewer(Model(), port=0); mark("serving")
-viewer.set_model(load_model_file(%(file)r)); mark("model_read")
-while viewer.nodes.bounds() is None: time.sleep(0.002)  # frames placed
-mark("frames_sent")
-while viewer.nodes.pending: time.sleep(0.002)
-mark("meshes_sent"); viewer.close(); print(out)
-"""
-
-
 def pr2_kitchen() -> Model:
     model = Model()
     with warnings.catch_warnings():
@@ -98,67 +91,9 @@ def pr2_kitchen() -> Model:
     return model
 
 
-def first_frame(page: Page, timeout: float = 60.0) -> float:
-    """Seconds from opening ``page`` until 90 % of the settled scene's pixels show."""
-    series = []
-    while time.monotonic() - page.opened < timeout:
-        count = int(drawn(scene_region(page.pixels())).sum())
-        series.append((time.monotonic() - page.opened, count))
-        recent = [c for _, c in series[-6:]]
-        if len(series) > 6 and count > 1000 and max(recent) - min(recent) < 0.01 * count:
-            break
-    final = series[-1][1]
-    return next(t for t, c in series if c >= 0.9 * final)
-
-
-def start(context, file: pathlib.Path, cache: str) -> dict[str, float]:
-    """``kineverse view FILE`` from process start: URL printed, scene in the browser."""
-    env = {**os.environ, "KINEVERSE_CACHE_DIR": cache}
-    cmd = [sys.executable, "-m", "kineverse", "view", str(file), "--port", "0"]
-    began = time.monotonic()
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
-    )
-    try:
-        line = ""
-        while "viewer on http" not in line:
-            line = proc.stdout.readline() if proc.stdout else ""
-            if not line:
-                raise RuntimeError("kineverse view ended without printing its URL")
-        url_s = time.monotonic() - began
-        page = Page(context, line.split("viewer on ")[1].split()[0])
-        try:
-            shown = first_frame(page) + (page.opened - began)
-        finally:
-            page.close()
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
-    return {"url_s": round(url_s, 2), "first_frame_s": round(shown, 2)}
-
-
-def server_phases(file: pathlib.Path, cache: str) -> dict[str, float]:
-    env = {**os.environ, "KINEVERSE_CACHE_DIR": cache}
-    done = subprocess.run(
-        [sys.executable, "-c", PHASES % {"file": str(file)}],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-        check=True,
-    )
-    return eval(done.stdout.strip().splitlines()[-1], {})  # our own dict literal
-
-
 def driven(context, url: str, node: str, step, count, seconds: float) -> dict:
-    """``rates`` while ``step(k)`` runs as fast as it can in a thread."""
-    holder = {}
-
-    def setup(page):
-        holder["wire"] = WireCounter(page)
-
-    page = Page(context, url, init_script=PROBE, setup=setup)
-    wire = holder["wire"]
+    """``rates`` while ``step(k)`` runs as fast as it can in a thread, then ``idle_fps``."""
+    page = Page(context, url, init_script=PROBE)
     stop = threading.Event()
 
     def drive() -> None:
@@ -170,11 +105,18 @@ def driven(context, url: str, node: str, step, count, seconds: float) -> dict:
     try:
         page.wait_for_status("update", timeout=60)
         page.page.wait_for_timeout(3000)  # meshes in
-        wire.node = node
         thread = threading.Thread(target=drive, daemon=True)
         thread.start()
         page.page.wait_for_timeout(500)
-        return rates(page.page, wire, seconds, count)
+        found = rates(page.page, node, seconds, count)
+        stop.set()
+        thread.join()
+        page.page.wait_for_timeout(1500)  # the last windows drawn
+        a = probe(page.page)
+        page.page.wait_for_timeout(min(seconds, 4.0) * 1000)
+        b = probe(page.page)
+        found["idle_fps"] = round((b.get("frames", 0) - a.get("frames", 0)) / (b["t"] - a["t"]), 1)
+        return found
     finally:
         stop.set()
         page.close()
@@ -278,6 +220,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print only the JSON object")
     parser.add_argument("--seconds", type=float, default=5.0, help="update-rate window [s]")
+    parser.add_argument(
+        "--gl", choices=("swiftshader", "llvmpipe"), default="swiftshader", help="WebGL back end"
+    )
+    parser.add_argument("--lp-threads", type=int, default=None, help="LP_NUM_THREADS (llvmpipe)")
     args = parser.parse_args()
 
     from kineverse.viewer import Viewer
@@ -287,7 +233,9 @@ def main() -> None:
     file = pathlib.Path(scratch) / "pr2_kitchen.json"
     file.write_text(json.dumps(model.save()))
     caches = [str(pathlib.Path(scratch) / name) for name in ("start", "phases")]
-    with chromium() as context:  # each pair: an empty mesh cache, then the filled one
+    env = {"LP_NUM_THREADS": str(args.lp_threads)} if args.lp_threads else None
+    load_before = [round(x, 2) for x in os.getloadavg()]
+    with chromium(args.gl, env) as context:  # each pair: an empty mesh cache, then the filled one
         starts = {"cold": start(context, file, caches[0]), "warm": start(context, file, caches[0])}
         phases = server_phases(file, caches[1]), server_phases(file, caches[1])
         viewer = Viewer(model, port=0)
@@ -304,16 +252,20 @@ def main() -> None:
         change_ms = model_change(context)
     result = {
         "open_to_first_frame_s": round(opened, 2),
-        "update_hz": {"pr2_kitchen": our_rates["browser_fresh_fps"]},
+        "update_hz": {"pr2_kitchen": our_rates["applied_hz"]},
+        "frames_hz": {"pr2_kitchen": our_rates["browser_fresh_fps"]},
         "model_change_to_view_ms": round(change_ms, 1),
         "start": starts,
         "server_phases_s": {"cold": phases[0], "warm": phases[1]},
         "rates": {"pr2_kitchen": our_rates, "peer_raw_viser_100_boxes": peer_rates},
-        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "gl": args.gl,
+        "load_average": {"start": load_before, "end": [round(x, 2) for x in os.getloadavg()]},
     }
     print(json.dumps(result))
     if not args.json:
-        print("targets: first frame ≤ 3 s, ≥ 30 Hz, model change ≤ 1000 ms", file=sys.stderr)
+        print(
+            "targets: first frame ≤ 3 s, updates ≥ 30 Hz, model change ≤ 1000 ms", file=sys.stderr
+        )
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import pathlib
 import shutil
 import tempfile
@@ -18,7 +19,6 @@ CHROMIUM = pathlib.Path("/usr/bin/chromium")
 FLAGS = [
     "--headless",
     "--no-sandbox",
-    "--disable-gpu",
     "--disable-quic",
     "--no-first-run",
     "--disable-background-networking",
@@ -26,11 +26,18 @@ FLAGS = [
     "--disable-sync",
 ]
 VIEWPORT = {"width": 1100, "height": 600}
+#: Chromium's WebGL without a GPU: SwiftShader (its default; Vulkan on the CPU) or Mesa's
+#: llvmpipe through ANGLE's OpenGL ES back end on EGL (needs libegl-mesa0).
+GL_FLAGS = {
+    "swiftshader": ["--disable-gpu"],
+    "llvmpipe": ["--use-gl=angle", "--use-angle=gl-egl", "--ignore-gpu-blocklist"],
+}
 
 
 @contextlib.contextmanager
-def chromium() -> Iterator[Any]:
-    """A browser context in a new, empty user-data directory; closed on exit."""
+def chromium(gl: str = "swiftshader", env: dict[str, str] | None = None) -> Iterator[Any]:
+    """A browser context in a new, empty user-data directory; closed on exit. ``gl``: a
+    key of :data:`GL_FLAGS`; ``env``: extra environment (e.g. ``LP_NUM_THREADS``)."""
     from playwright.sync_api import sync_playwright
 
     profile = tempfile.mkdtemp(prefix="kineverse-chromium-")
@@ -39,7 +46,8 @@ def chromium() -> Iterator[Any]:
             context = p.chromium.launch_persistent_context(
                 profile,
                 executable_path=str(CHROMIUM),
-                args=FLAGS,
+                args=FLAGS + GL_FLAGS[gl],
+                env={**os.environ, **(env or {})},
                 headless=True,
                 viewport=VIEWPORT,
                 timeout=60_000,

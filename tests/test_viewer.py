@@ -163,3 +163,77 @@ def test_converted_meshes_are_kept_on_disk_by_content_and_read_back(tmp_path):
     copy.write_bytes(pathlib.Path(meshes[0].filename).read_bytes() + b"\n")
     assert AssetCache(tmp_path).glb(Mesh(str(copy))) is not None  # changed bytes: converted
     assert not AssetCache(disk=False).directory
+
+
+def glb_faces(document):
+    import io
+
+    import trimesh
+
+    scene = trimesh.load(io.BytesIO(document), file_type="glb", process=False)
+    return sum(len(g.faces) for g in scene.geometry.values()), scene.bounds
+
+
+def test_large_meshes_are_simplified_for_display_and_rigid_groups_merged(tmp_path):
+    from kineverse.kinematics import Mesh
+    from kineverse.viewer import AssetCache
+
+    base = URDFS["pr2"].parents[1] / "meshes" / "base_v0" / "base.stl"
+    mesh = Mesh(str(base))
+    full = AssetCache(tmp_path, full=True)
+    n_full, _ = glb_faces(full.glb(mesh))
+    n_small, _ = glb_faces(AssetCache(tmp_path, faces=300).glb(mesh))
+    assert n_full > 1000 and 200 <= n_small <= 330  # quadric decimation to about 300
+    # two shapes, the second 1 m along x, in one mesh with both shapes' triangles
+    shift = np.eye(4)
+    shift[0, 3] = 1.0
+    box = Box((0.2, 0.2, 0.2))
+    merged, alone = full.merged_glb([(mesh, np.eye(4)), (box, shift)])
+    faces, bounds = glb_faces(merged)
+    assert alone == [] and faces == n_full + 12 and bounds[1][0] == pytest.approx(1.1)
+    again = AssetCache(tmp_path, full=True)  # a later start reads no mesh file
+    assert again.merged_glb([(mesh, np.eye(4)), (box, shift)]) == (merged, [])
+    assert again.files_read == 0
+
+
+def test_frames_fixed_to_a_moving_frame_share_its_mesh_and_follow_changes():
+    from kineverse.model import Append, Path, Set
+
+    model = Model()
+    load_urdf(model, URDFS["pr2"])
+    with Viewer(model, port=0) as viewer:
+        assert wait_for(lambda: viewer.updates >= 1 and viewer.nodes.pending == 0)
+        nodes = viewer.nodes.nodes
+        shapes = sum(len(getattr(n.frame, "visuals", ())) for n in nodes.values())
+        handles = sum(len(n.visuals or ()) for n in nodes.values())
+        assert handles < shapes / 2  # PR2: 64 visual shapes
+        for members in viewer.nodes.groups.values():
+            assert all(nodes[p].visuals == [] for p in members[1:])
+    # a fixed frame moves (a constant changed): its group's mesh is made again
+    box = (Shape(Box((0.1, 0.1, 0.1))),)
+    T = km.translation(0.5, 0, 0)
+    model = Model()
+    model.append("a", Create("a", RigidBody(visuals=box)))
+    model.append(
+        "b", Create("b", RigidBody(parent=Path("a"), T_parent_frame=T, pose=T, visuals=box))
+    )
+    with Viewer(model, port=0) as viewer:
+        nodes = viewer.nodes.nodes
+        a = Path("a")
+        assert wait_for(lambda: a in nodes and nodes[a].visuals and not viewer.nodes.pending)
+        old = nodes[Path("a")].visuals
+        assert len(old) == 1 and nodes[Path("b")].visuals == []
+        T = km.translation(0.8, 0, 0)
+        model.change(
+            [
+                Append(
+                    "move b",
+                    Set("b", RigidBody(parent=Path("a"), T_parent_frame=T, pose=T, visuals=box)),
+                )
+            ]
+        )
+        model.dispatch_events()
+        assert wait_for(
+            lambda: nodes[Path("a")].visuals not in (None, old) and not viewer.nodes.pending
+        )
+        assert viewer.nodes.world_pose(Path("b"))[0, 3] == pytest.approx(0.8)

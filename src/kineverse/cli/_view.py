@@ -47,7 +47,15 @@ def load_model_file(
 
 
 def _looks(args: argparse.Namespace) -> dict[str, Any]:
-    return {"shadows": args.shadows, "environment": args.environment}
+    return {
+        "shadows": args.shadows,
+        "environment": args.environment,
+        "full_meshes": args.full_meshes,
+    }
+
+
+def _announce(url: str) -> None:
+    print(f"kineverse: viewer on {url} (Ctrl-C stops)", flush=True)
 
 
 def run_view(args: argparse.Namespace) -> int:
@@ -61,10 +69,13 @@ def run_view(args: argparse.Namespace) -> int:
         _needs("mcap", "rosbags", extra="viewer,record")
         from ..viewer import ReplayViewer
 
-        viewer = ReplayViewer(args.replay, host=args.host, port=args.port, **_looks(args))
+        viewer = ReplayViewer(
+            args.replay, host=args.host, port=args.port, on_serving=_announce, **_looks(args)
+        )
     elif args.world is not None:
         from ..viewer import LiveViewer
 
+        packages = _packages(args.package)  # the mirror's meshes resolve only inside these
         session = _session(args)
         try:
             viewer = LiveViewer(
@@ -74,6 +85,8 @@ def run_view(args: argparse.Namespace) -> int:
                 host=args.host,
                 port=args.port,
                 timeout=args.timeout,
+                packages=packages,
+                on_serving=_announce,
                 **_looks(args),
             )
         except BaseException:
@@ -89,9 +102,9 @@ def run_view(args: argparse.Namespace) -> int:
         viewer = Viewer(
             Model(), root=args.root, host=args.host, port=args.port, title=title, **_looks(args)
         )
+        _announce(viewer.url)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())  # also while the file is read
-    print(f"kineverse: viewer on {viewer.url} (Ctrl-C stops)", flush=True)
     try:
         if args.file is not None:  # served already: the browser loads its page meanwhile
             viewer.set_model(load_model_file(args.file, prefix=args.prefix, packages=args.package))
@@ -140,6 +153,12 @@ def _viewer_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default: %(default)s)")
     p.add_argument("--port", type=int, default=8080, help="port (default: %(default)s; 0: any)")
     p.add_argument("--shadows", action="store_true", help="cast shadows (slow without a GPU)")
+    p.add_argument(
+        "--full-meshes",
+        action="store_true",
+        help="draw every triangle (default: a mesh file of more than 20,000 triangles is "
+        "drawn simplified to about that many)",
+    )
     p.add_argument(
         "--environment",
         action="store_true",
@@ -193,7 +212,8 @@ def add_commands(commands: Any) -> None:
         action="append",
         default=[],
         metavar="NAME=DIR",
-        help="where package://NAME/ points (repeatable)",
+        help="where package://NAME/ points (repeatable); with --world, the only places "
+        "besides ROS_PACKAGE_PATH and the installed packages where the mirror's meshes may be",
     )
     _viewer_arguments(view)
     _world_arguments(view, required=False)

@@ -1,11 +1,13 @@
 """Converting geometry for the browser: mesh files and primitives as GLB documents (with
-the file's own materials, made non-metallic) and as plain triangles."""
+the file's own materials, made non-metallic; large meshes simplified for display) and as
+plain triangles."""
 
 from __future__ import annotations
 
 import io
 import json
 import struct
+import warnings
 from typing import Any
 
 import numpy as np
@@ -13,7 +15,7 @@ import numpy as np
 from ..errors import GeometryError
 from ..kinematics import Box, Capsule, Cylinder, Geometry, Mesh, Sphere
 
-__all__ = ["glb_of", "load_file", "merged", "non_metallic", "triangles_of"]
+__all__ = ["glb_of", "glb_of_parts", "load_file", "non_metallic", "parts_of", "triangles_of"]
 
 #: RGB of primitives without a material of their own (URDF colours are not in the model).
 PRIMITIVE_RGB = (176, 184, 196)
@@ -75,19 +77,19 @@ def non_metallic(glb: bytes) -> bytes:
     return header + struct.pack("<I4s", len(text), b"JSON") + text + rest
 
 
-def glb_of(geometry: Geometry, loaded: Any = None) -> bytes:
-    """A GLB document of ``geometry`` (a mesh: of its file as ``loaded`` by trimesh)."""
+def glb_of(geometry: Geometry, loaded: Any = None, faces: int | None = None) -> bytes:
+    """A GLB document of ``geometry`` (a mesh: of its file as ``loaded`` by trimesh), its
+    parts in one mesh coloured per vertex where none has a texture; a mesh of more than
+    ``faces`` triangles simplified to about that many (None: every triangle)."""
     import trimesh
 
-    if isinstance(geometry, Mesh):
-        scene = trimesh.Scene(loaded) if isinstance(loaded, trimesh.Trimesh) else loaded
-        scene = merged(scene)
-        if geometry.scale != (1.0, 1.0, 1.0):
-            scene.apply_transform(np.diag([*geometry.scale, 1.0]))
-    else:
-        mesh = _primitive(geometry)
-        mesh.visual.face_colors = (*PRIMITIVE_RGB, 255)
-        scene = trimesh.Scene(mesh)
+    parts = parts_of(geometry, loaded, faces)
+    if parts is not None:
+        return glb_of_parts(parts)
+    scene = trimesh.Scene(loaded) if isinstance(loaded, trimesh.Trimesh) else loaded.copy()
+    scale = geometry.scale  # type: ignore[attr-defined]  # only meshes come here
+    if scale != (1.0, 1.0, 1.0):
+        scene.apply_transform(np.diag([*scale, 1.0]))
     out = io.BytesIO()
     scene.export(out, file_type="glb")
     glb = out.getvalue()
@@ -96,25 +98,70 @@ def glb_of(geometry: Geometry, loaded: Any = None) -> bytes:
     return non_metallic(glb)
 
 
-def merged(scene: Any) -> Any:
-    """A copy of a trimesh scene; its parts in one mesh coloured per vertex if none has a
-    texture (OBJ files have a part per material: one draw call each in the browser)."""
+def glb_of_parts(parts: list[Any]) -> bytes:
+    """A GLB document of coloured triangle meshes (see :func:`parts_of`) as one mesh."""
     import trimesh
 
+    mesh = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
+    out = io.BytesIO()
+    trimesh.Scene(mesh).export(out, file_type="glb")
+    return non_metallic(out.getvalue())
+
+
+def parts_of(geometry: Geometry, loaded: Any = None, faces: int | None = None) -> list | None:
+    """The geometry's triangle meshes (scaled, in the shape's frame), each coloured per face
+    (its material's colour; white where the file gives none, as glTF's default); those of a
+    mesh of more than ``faces`` triangles simplified, each to its share. None if a part has
+    a texture or is no triangle mesh: such a file is drawn as it is."""
+    import trimesh
+
+    if not isinstance(geometry, Mesh):
+        mesh = _primitive(geometry)
+        mesh.visual.face_colors = (*PRIMITIVE_RGB, 255)
+        return [mesh]
+    scene = trimesh.Scene(loaded) if isinstance(loaded, trimesh.Trimesh) else loaded
     parts = []
     for node in scene.graph.nodes_geometry:
         T, name = scene.graph[node]
         part = scene.geometry[name]
         if not isinstance(part, trimesh.Trimesh) or _textured(part.visual):
-            return scene.copy()
+            return None
         colour = _colour(part.visual)
         part = part.copy()
-        part.apply_transform(T)
+        part.apply_transform(np.diag([*geometry.scale, 1.0]) @ T)
         part.visual = trimesh.visual.ColorVisuals(part, face_colors=colour)
         parts.append(part)
-    if len(parts) < 2:
-        return scene.copy()
-    return trimesh.Scene(trimesh.util.concatenate(parts))
+    total = sum(len(p.faces) for p in parts)
+    if faces is not None and total > faces:
+        parts = [simplified(p, max(4, faces * len(p.faces) // total)) for p in parts]
+    return [p for p in parts if len(p.faces)] or None
+
+
+def simplified(part: Any, faces: int) -> Any:
+    """A coloured triangle mesh with about ``faces`` triangles (quadric decimation by
+    fast-simplification); unchanged if it has no more, or colours that vary per face."""
+    import trimesh
+
+    colours = np.asarray(part.visual.face_colors)
+    if len(part.faces) <= faces or (colours != colours[0]).any():
+        return part
+    try:
+        import fast_simplification  # type: ignore[import-untyped]
+    except ImportError:  # an installation without the viewer extra's decimation
+        warnings.warn(
+            "viewer: a large mesh is drawn in full (pip install fast-simplification)",
+            RuntimeWarning,
+            2,
+        )
+        return part
+    points, triangles = fast_simplification.simplify(
+        np.asarray(part.vertices, dtype=np.float64),
+        np.asarray(part.faces, dtype=np.int32),
+        target_count=faces,
+    )
+    out = trimesh.Trimesh(points, triangles, process=False)
+    out.visual = trimesh.visual.ColorVisuals(out, face_colors=colours[0])
+    return out
 
 
 def _textured(visual: Any) -> bool:
@@ -126,10 +173,12 @@ def _textured(visual: Any) -> bool:
 
 
 def _colour(visual: Any) -> np.ndarray:
-    """RGBA of a part's faces: its material's colour, or its own face colours."""
+    """RGBA of a part's faces: its material's colour, its own face colours, or white."""
     material = getattr(visual, "material", None)
     if material is not None:
         return np.asarray(material.main_color, dtype=np.uint8)
+    if not getattr(visual, "defined", True):
+        return np.full(4, 255, dtype=np.uint8)
     return np.asarray(visual.face_colors, dtype=np.uint8)
 
 

@@ -3,12 +3,14 @@ frame publisher's joint-state stream (publishing, and following other publishers
 
 from __future__ import annotations
 
+import os
 import uuid
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from .. import math as km
 from ..interop._joint_states import joint_state_payload, read_joint_state
-from ..model import PathLike
+from ..model import Model, PathLike
 from ._viewer import Viewer
 
 __all__ = ["LiveViewer"]
@@ -17,6 +19,13 @@ __all__ = ["LiveViewer"]
 class LiveViewer(Viewer):
     """A :class:`Viewer` of the model served in ``world``, mirrored through an operations
     client: uploads, new joints and removed objects appear as the server applies them.
+
+    The page is served before the model is fetched: ``on_serving(url)`` is called then
+    (``kineverse view --world`` prints the URL there), so a browser loads the client
+    while the mirror reads the server's history. Received meshes are confined to this
+    machine's package roots (``packages`` {name: directory}, ``ROS_PACKAGE_PATH``, the
+    shipped and installed packages; see :class:`kineverse.network.MeshGuard`): others are
+    drawn as nothing and listed in ``viewer.mirror.meshes.refused``.
 
     Moving a slider publishes a joint state ``{"v": 1, "name": [...], "position": [...]}``
     on ``kineverse/<world>/joint_states`` (the frame publisher's input); joint states that
@@ -35,35 +44,44 @@ class LiveViewer(Viewer):
         timeout: float = 5.0,
         shadows: bool = False,
         environment: bool = False,
+        packages: Mapping[str, str | os.PathLike[str]] | None = None,
+        full_meshes: bool = False,
+        on_serving: Callable[[str], None] | None = None,
     ) -> None:
         from ..network import OperationsClient
 
         self.session = session
-        self.mirror = OperationsClient(session, world, timeout=timeout)
+        self.mirror: Any = None
         self.source = uuid.uuid4().hex
-        self._joint_states_key = self.mirror.keys.joint_states
+        super().__init__(
+            Model(),
+            root=root,
+            host=host,
+            port=port,
+            rate=rate,
+            title=world,
+            shadows=shadows,
+            environment=environment,
+            full_meshes=full_meshes,
+        )
         try:
-            super().__init__(
-                self.mirror.model,
-                root=root,
-                host=host,
-                port=port,
-                rate=rate,
-                title=world,
-                shadows=shadows,
-                environment=environment,
-            )
+            if on_serving is not None:
+                on_serving(self.url)
+            self.mirror = OperationsClient(session, world, timeout=timeout, packages=packages)
+            self.set_model(self.mirror.model)
+            key = self.mirror.keys.joint_states
+            self._publisher = session.declare_publisher(key)
+            self._subscriber = session.declare_subscriber(key, self._on_state)
         except BaseException:
-            self.mirror.close()
+            self.close()
             raise
-        self._publisher = session.declare_publisher(self._joint_states_key)
-        self._subscriber = session.declare_subscriber(self._joint_states_key, self._on_state)
         self.on_user_values.append(self._publish)
 
     @property
     def version(self) -> int:
-        """The server's model version the mirror (and the view) reflects."""
-        return self.mirror.version
+        """The server's model version the mirror (and the view) reflects (-1 before the
+        model arrived)."""
+        return self.mirror.version if self.mirror is not None else -1
 
     def _publish(self, values: dict[km.Symbol, float]) -> None:
         self._publisher.put(joint_state_payload(values, self.source))
@@ -79,6 +97,9 @@ class LiveViewer(Viewer):
         if self._stop.is_set():
             return
         super().close()
-        self._subscriber.undeclare()
-        self._publisher.undeclare()
-        self.mirror.close()
+        for name in ("_subscriber", "_publisher"):
+            handle = getattr(self, name, None)
+            if handle is not None:
+                handle.undeclare()
+        if self.mirror is not None:
+            self.mirror.close()

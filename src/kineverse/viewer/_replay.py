@@ -6,6 +6,7 @@ from __future__ import annotations
 import threading
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -16,7 +17,8 @@ from ..model import Model, Path, unescape_part
 from ._assets import AssetCache
 from ._panel import Panel
 from ._scene import BodyNodes
-from ._viewer import server_url, start_server
+from ._server import server_url, start_server
+from ._viewer import MESH_SECONDS
 
 __all__ = ["ReplayViewer"]
 
@@ -39,6 +41,10 @@ class ReplayViewer:
     """A browser view of a recording (see :class:`kineverse.interop.mcap.McapRecorder`)
     on http://host:port: a time slider over its samples, play/pause, the usual toggles.
     A recording whose model changes (a new ``/robot_description``) redraws at that time.
+
+    The page is served before the file is read (``on_serving(url)`` is called then); the
+    frames and their poses are shown first and the meshes follow, a few at a time, while
+    the time slider already works. ``full_meshes``: see :class:`Viewer`.
     """
 
     def __init__(
@@ -50,21 +56,30 @@ class ReplayViewer:
         speed: float = 1.0,
         shadows: bool = False,
         environment: bool = False,
+        full_meshes: bool = False,
+        on_serving: Callable[[str], None] | None = None,
     ) -> None:
         from ..interop.mcap import Recording, read_recording
 
-        self.recording = (
-            recording if isinstance(recording, Recording) else read_recording(recording)
-        )
-        if not self.recording.descriptions or not self.recording.times:
-            raise KineverseError(
-                f"{self.recording.path}: no /robot_description or no samples (/tf, "
-                "/joint_states) to replay"
-            )
         self.speed = float(speed)
         self.server = start_server(host, port, shadows=shadows, environment=environment)
-        self.nodes = BodyNodes(self.server, AssetCache(), shadows=shadows)
+        self.nodes = BodyNodes(self.server, AssetCache(full=full_meshes), shadows=shadows)
         self.panel = Panel(self.server, self.nodes, lambda *_: None, joints=False)
+        try:
+            if on_serving is not None:
+                on_serving(self.url)
+            self.panel.status.content = "reading the recording…"
+            self.recording = (
+                recording if isinstance(recording, Recording) else read_recording(recording)
+            )
+            if not self.recording.descriptions or not self.recording.times:
+                raise KineverseError(
+                    f"{self.recording.path}: no /robot_description or no samples (/tf, "
+                    "/joint_states) to replay"
+                )
+        except BaseException:
+            self.server.stop()
+            raise
         self._models: dict[int, tuple[Model, dict[str, Path]]] = {}
         self._shown = -1
         times = np.asarray(self.recording.times, dtype=np.int64)
@@ -80,6 +95,7 @@ class ReplayViewer:
             self.playing = gui.add_checkbox("Play", False)
         self.time.on_update(lambda _: self.show(self.time.value))
         self.updates = 0
+        self._t = 0.0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._play, daemon=True, name="kineverse-replay")
@@ -100,23 +116,32 @@ class ReplayViewer:
             model, bodies = self._models[k]
             poses = self.recording.world_poses(stamp)
             with self.server.atomic():
-                if k != self._shown:
+                if k != self._shown:  # frames now, their meshes from the play thread
                     self.nodes.sync({p: model.get(p) for p in bodies.values()})
-                    self.nodes.add_pending()
                     self.panel.set_paths(model)
                     self._shown = k
                 self.nodes.set_poses({bodies[n]: T for n, T in poses.items() if n in bodies})
                 if self.updates == 0:
                     self.nodes.frame_camera()
                 self.updates += 1
-                self.panel.status.content = (
-                    f"**{self.recording.path.name}** · t = {t:.2f} of {self.duration:.2f} s · "
-                    f"{len(bodies)} frames · update {self.updates}"
-                )
+                self._t = t
+                self._status()
+
+    def _status(self) -> None:
+        pending = self.nodes.pending
+        loading = f" · {pending} meshes to load" if pending else ""
+        self.panel.status.content = (
+            f"**{self.recording.path.name}** · t = {self._t:.2f} of {self.duration:.2f} s · "
+            f"{len(self.nodes.nodes)} frames{loading} · update {self.updates}"
+        )
 
     def _play(self) -> None:
         last = time.monotonic()
         while not self._stop.wait(1 / 30):
+            if self.nodes.pending:  # the meshes, a few between two frames
+                with self._lock, self.server.atomic():
+                    self.nodes.add_pending(MESH_SECONDS)
+                    self._status()
             now = time.monotonic()
             if self.playing.value and self.duration > 0:
                 t = (self.time.value + (now - last) * self.speed) % self.duration

@@ -1,8 +1,12 @@
 """The viser scene of a model's bodies: a tree of nodes like the model's frame tree, each
 node placed relative to its parent frame (T_parent_frame, as a TF tree does), so moving a
 joint sends the poses of the frames right below it, not of every body it carries.
-Each node carries its visual meshes (added after the frames, so the tree and the panel
-show at once), its collision shapes and its axes (both made when first shown)."""
+
+The visual meshes are drawn per rigid group: a frame that moves relative to its parent
+(or has none) and the frames fixed to it below make one group, whose visual shapes are
+one mesh on the moving frame's node (one draw call; textured files on their own). They
+are added after the frames, so the tree and the panel show at once. Each node also
+carries its collision shapes and its axes (both made when first shown)."""
 
 from __future__ import annotations
 
@@ -12,10 +16,20 @@ from typing import Any
 
 import numpy as np
 
+from .. import math as km
 from ..kinematics import Frame
 from ..model import Path
 from ._assets import AssetCache
-from ._shapes import Node, add_axes, add_collisions, add_visuals, same_geometry, wxyz_position
+from ._shapes import (
+    Node,
+    add_axes,
+    add_collisions,
+    add_visuals,
+    inverse,
+    relative_poses,
+    same_geometry,
+    wxyz_position,
+)
 
 __all__ = ["BodyNodes"]
 
@@ -43,7 +57,11 @@ class BodyNodes:
         self.show_frames = False
         self.axes_length = 0.1
         self._labels: dict[str, set[str]] = {}  # viser parent name: labels in use
-        self._pending: list[Path] = []  # frames whose visual meshes are still to add
+        self._pending: list[Path] = []  # group roots whose visual meshes are still to add
+        #: The frames of each rigid group (by its root), the root first.
+        self.groups: dict[Path, list[Path]] = {}
+        self._group_nodes: dict[Path, tuple] = {}  # root: the nodes its meshes were made of
+        self._root_of: dict[Path, Path] = {}
         self._index: dict[Path, int] = {}
         self._parents = np.zeros(0, dtype=int)
         self._world = np.zeros((0, 4, 4))
@@ -77,7 +95,40 @@ class BodyNodes:
         for path, frame in frames.items():
             self.nodes[path].frame = frame
         self._reindex(stale)
+        self._regroup()
         return added, [p for p in stale if p not in frames]
+
+    def _regroup(self) -> None:
+        """Rigid groups anew; a group whose frames changed gets its meshes made again."""
+        root_of: dict[Path, Path] = {}
+        groups: dict[Path, list[Path]] = {}
+        for path, node in self.nodes.items():  # parents first
+            rigid = node.parent is not None and not _moves(node.frame)
+            root_of[path] = root_of[node.parent] if rigid else path  # type: ignore[index]
+            groups.setdefault(root_of[path], []).append(path)
+        for root in [r for r in self._group_nodes if r not in groups]:
+            del self._group_nodes[root]
+        for root, members in groups.items():
+            made_of = tuple(id(self.nodes[p]) for p in members)
+            if self._group_nodes.get(root) != made_of:
+                self._remake(root)
+                self._group_nodes[root] = made_of
+        for path, root in root_of.items():
+            if path != root:
+                self._drop_visuals(path)
+                self.nodes[path].visuals = []  # drawn by its group's root
+        self.groups, self._root_of = groups, root_of
+
+    def _remake(self, root: Path) -> None:
+        self._drop_visuals(root)
+        if root not in self._pending:
+            self._pending.append(root)
+
+    def _drop_visuals(self, path: Path) -> None:
+        node = self.nodes[path]
+        for handle in node.visuals or ():
+            handle.remove()
+        node.visuals = None
 
     def _add_with_parents(
         self, path: Path, frames: Mapping[Path, Frame], parent_of: dict, added: list[Path]
@@ -105,23 +156,32 @@ class BodyNodes:
         self.nodes[path] = node = Node(frame, parent, name, root)
         if self.show_frames:
             add_axes(self, node)
-        self._pending.append(path)
 
     @property
     def pending(self) -> int:
-        """Number of frames whose visual meshes are not in the scene yet."""
+        """Number of rigid groups whose visual meshes are not in the scene yet."""
         return len(self._pending)
 
     def add_pending(self, seconds: float | None = None) -> int:
-        """Add the visual meshes (and collision shapes, if shown) of the frames added by
-        :meth:`sync`, for about ``seconds`` at most (None: all). Returns how many frames
-        wait still."""
+        """Add the visual meshes (and collision shapes, if shown) of the groups that
+        :meth:`sync` made or changed, for about ``seconds`` at most (None: all). Needs the
+        frames' poses (:meth:`set_poses`) first. Returns how many groups wait still."""
         deadline = None if seconds is None else time.monotonic() + seconds
         while self._pending and (deadline is None or time.monotonic() < deadline):
-            node = self.nodes[self._pending.pop(0)]
-            add_visuals(self, node)
+            root = self._pending.pop(0)
+            members = self.groups.get(root, [root])
+            T_world = self._world[[self._index[p] for p in members]]
+            placed = [bool(np.isfinite(T).all()) for T in T_world]
+            T_root = inverse(T_world[0]) if placed[0] else None
+            shapes = [  # unplaced frames come when placed (set_poses remakes the group)
+                (self.nodes[p].frame, np.eye(4) if i == 0 else T_root @ T_world[i])
+                for i, p in enumerate(members)
+                if i == 0 or (T_root is not None and placed[i])
+            ]
+            add_visuals(self, self.nodes[root], shapes)
             if self.show_collisions:
-                add_collisions(self, node)
+                for path in members:
+                    add_collisions(self, self.nodes[path])
         return len(self._pending)
 
     def clear(self) -> None:
@@ -149,7 +209,7 @@ class BodyNodes:
             return 0
         rows, values = zip(*given, strict=True)
         self._world[list(rows)] = np.asarray(values, dtype=float).reshape(-1, 4, 4)
-        relative = _relative(self._world, self._parents)
+        relative = relative_poses(self._world, self._parents)
         # NaN (never sent) compares as moved; a NaN pose (parent never placed) is not sent
         moved = ~(np.abs(relative - self._sent).reshape(-1, 16).max(axis=1) <= tolerance)
         moved &= np.isfinite(relative).reshape(-1, 16).all(axis=1)
@@ -158,11 +218,21 @@ class BodyNodes:
             return 0
         wxyz, position = wxyz_position(relative[indices])
         nodes = list(self.nodes.values())
+        self._remake_moved(indices)
         for j, i in enumerate(indices):
             nodes[i].root.wxyz = wxyz[j]
             nodes[i].root.position = position[j]
         self._sent[indices] = relative[indices]
         return len(indices)
+
+    def _remake_moved(self, indices: np.ndarray) -> None:
+        """A fixed frame that moved relative to its parent (placed for the first time, or
+        a constant changed) is baked wrongly into its group's mesh: make it again."""
+        paths = list(self.nodes)
+        for i in indices:
+            root = self._root_of.get(paths[i], paths[i])
+            if root != paths[i] and self.nodes[root].visuals is not None:
+                self._remake(root)
 
     def world_pose(self, path: Path) -> np.ndarray:
         """T_root_frame last given for ``path`` (NaN if none was)."""
@@ -222,15 +292,7 @@ def _parent(path: Path, frames: Mapping[Path, Frame]) -> Path | None:
     return parent if parent is not None and parent != path and parent in frames else None
 
 
-def _relative(world: np.ndarray, parents: np.ndarray) -> np.ndarray:
-    """T_parent_frame of every node from the T_root_frame of it and of its parent."""
-    out = world.copy()
-    child = parents >= 0
-    if child.any():
-        T = world[parents[child]]
-        inverse = np.zeros_like(T)
-        inverse[:, :3, :3] = np.swapaxes(T[:, :3, :3], 1, 2)
-        inverse[:, :3, 3] = -np.einsum("nij,nj->ni", inverse[:, :3, :3], T[:, :3, 3])
-        inverse[:, 3, 3] = 1.0
-        out[child] = inverse @ world[child]
-    return out
+def _moves(frame: Frame) -> bool:
+    """Whether the frame's pose relative to its parent depends on a symbol."""
+    T = frame.T_parent_frame
+    return km.is_symbolic(T) and bool(km.free_symbols(T))

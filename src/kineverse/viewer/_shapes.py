@@ -1,6 +1,6 @@
-"""What one frame's node in the viser scene carries: its handles, its visual meshes (GLB)
-and collision shapes (plain triangles, made on first use), and when two versions of a
-frame draw the same."""
+"""What one frame's node in the viser scene carries: its handles, its visual meshes (GLB;
+a rigid group's in one document on the group's root) and collision shapes (plain
+triangles, made on first use), and when two versions of a frame draw the same."""
 
 from __future__ import annotations
 
@@ -15,7 +15,16 @@ from ..model import Path
 if TYPE_CHECKING:
     from ._scene import BodyNodes
 
-__all__ = ["Node", "add_axes", "add_collisions", "add_visuals", "same_geometry", "wxyz_position"]
+__all__ = [
+    "Node",
+    "add_axes",
+    "add_collisions",
+    "add_visuals",
+    "inverse",
+    "relative_poses",
+    "same_geometry",
+    "wxyz_position",
+]
 
 COLLISION_RGB = (255, 120, 20)
 
@@ -48,26 +57,43 @@ def add_axes(nodes: BodyNodes, node: Node) -> Any:
     return node.axes
 
 
-def add_visuals(nodes: BodyNodes, node: Node) -> list[Any]:
-    """The node's visual meshes, added to the scene once."""
+def add_visuals(
+    nodes: BodyNodes, node: Node, frames: list[tuple[Frame, np.ndarray]] | None = None
+) -> list[Any]:
+    """The visual meshes of ``frames`` ((frame, T_node_frame) pairs; default: the node's
+    own frame) on the node, added to the scene once: one mesh of every shape that can be
+    merged, the others (textured files) each on their own."""
     if node.visuals is None:
         node.visuals = []
-        shapes = node.frame.visuals if isinstance(node.frame, RigidBody) else ()
-        for i, shape in enumerate(shapes):
-            glb = nodes.assets.glb(shape.geometry)
-            if glb is not None:
-                wxyz, position = shape_pose(shape)
-                node.visuals.append(
-                    nodes.server.scene.add_glb(
-                        f"{node.name}/~visual_{i}",
-                        glb,
-                        wxyz=wxyz,
-                        position=position,
-                        visible=nodes.show_visuals,
-                        cast_shadow=nodes.shadows,
-                        receive_shadow=nodes.shadows,
-                    )
+        shapes = [
+            (shape.geometry, T @ np.asarray(shape.T_link_shape, dtype=float))
+            for frame, T in (frames if frames is not None else [(node.frame, np.eye(4))])
+            if isinstance(frame, RigidBody)
+            for shape in frame.visuals
+        ]
+        merged, alone = nodes.assets.merged_glb(shapes) if shapes else (None, [])
+        documents: list[tuple[str, bytes | None, np.ndarray]] = [
+            (f"{node.name}/~visuals", merged, np.eye(4))
+        ]
+        for i in alone:
+            documents.append(
+                (f"{node.name}/~visual_{i}", nodes.assets.glb(shapes[i][0]), shapes[i][1])
+            )
+        for name, glb, T in documents:
+            if glb is None:
+                continue
+            wxyz, position = wxyz_position(T)
+            node.visuals.append(
+                nodes.server.scene.add_glb(
+                    name,
+                    glb,
+                    wxyz=wxyz[0],
+                    position=position[0],
+                    visible=nodes.show_visuals,
+                    cast_shadow=nodes.shadows,
+                    receive_shadow=nodes.shadows,
                 )
+            )
     return node.visuals
 
 
@@ -126,3 +152,25 @@ def shape_pose(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
     """(wxyz, position) of a shape in its link."""
     wxyz, position = wxyz_position(np.asarray(shape.T_link_shape, dtype=float))
     return wxyz[0], position[0]
+
+
+def inverse(T: np.ndarray) -> np.ndarray:
+    """The inverse of a rigid transform."""
+    out = np.eye(4)
+    out[:3, :3] = T[:3, :3].T
+    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
+    return out
+
+
+def relative_poses(world: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """T_parent_frame of every node from the T_root_frame of it and of its parent."""
+    out = world.copy()
+    child = parents >= 0
+    if child.any():
+        T = world[parents[child]]
+        inverse = np.zeros_like(T)
+        inverse[:, :3, :3] = np.swapaxes(T[:, :3, :3], 1, 2)
+        inverse[:, :3, 3] = -np.einsum("nij,nj->ni", inverse[:, :3, :3], T[:, :3, 3])
+        inverse[:, 3, 3] = 1.0
+        out[child] = inverse @ world[child]
+    return out

@@ -15,8 +15,9 @@ from ..model import Model, Path, PathLike
 from ._assets import AssetCache
 from ._panel import Panel
 from ._scene import BodyNodes
+from ._server import server_url, start_server
 
-__all__ = ["Viewer", "server_url", "start_server"]
+__all__ = ["Viewer"]
 
 #: Seconds between slider and status updates while values stream in (the view itself
 #: follows every one; re-rendering a few dozen sliders costs a software-WebGL browser
@@ -27,52 +28,6 @@ PANEL_SETTLE = 0.3
 MESH_SECONDS = 0.05
 
 
-def start_server(host: str, port: int, *, shadows: bool = False, environment: bool = False) -> Any:
-    """A viser server on ``host:port`` (its own bundled client; nothing from the internet),
-    z up, with a ground grid.
-
-    Shadows and the environment map (image-based lighting) cost much in software WebGL:
-    the browser builds the map's prefiltered cube maps before it shows anything (8–20 s
-    on two CPU cores without a GPU), so both are opt-in; without the map a hemisphere
-    light beside viser's two directional lights lights the (non-metallic) meshes."""
-    import viser
-
-    try:
-        server = viser.ViserServer(host=host, port=port, verbose=False)
-    except OSError as exc:
-        raise KineverseError(
-            f"cannot serve the viewer on {host}:{port}: {exc}; pass another "
-            "--port (0 picks a free one)"
-        ) from exc
-    server.scene.set_up_direction("+z")
-    server.scene.configure_default_lights(cast_shadow=shadows)
-    if not environment:
-        server.scene.configure_environment_map(None)
-        server.scene.add_light_hemisphere(
-            "/kineverse_sky",
-            sky_color=(255, 255, 255),
-            ground_color=(110, 110, 120),
-            intensity=1.5,
-            position=(0.0, 0.0, 1.0),  # three.js lights the sky side from its position
-        )
-    server.scene.add_grid(
-        "/grid",
-        width=20,
-        height=20,
-        cell_size=0.5,
-        section_size=1.0,
-        cell_color=(228, 228, 228),
-        section_color=(205, 205, 205),
-    )
-    return server
-
-
-def server_url(server: Any) -> str:
-    """The address to open in a browser (127.0.0.1 when serving on every interface)."""
-    host = server.get_host()
-    return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{server.get_port()}"
-
-
 class Viewer:
     """A browser view of ``model`` (frames at or below ``root``) on http://host:port.
 
@@ -81,6 +36,9 @@ class Viewer:
     (its events) are picked up by a background thread at most ``rate`` times a second:
     new, changed or removed bodies appear without a restart, meshes are read once.
     ``port=0`` picks a free port. Close it with :meth:`close` (or use ``with``).
+
+    Meshes are drawn simplified where they are large (see :class:`AssetCache`);
+    ``full_meshes=True`` draws every triangle.
     """
 
     def __init__(
@@ -94,6 +52,7 @@ class Viewer:
         title: str = "Kineverse",
         shadows: bool = False,
         environment: bool = False,
+        full_meshes: bool = False,
         assets: AssetCache | None = None,
     ) -> None:
         if not rate > 0:
@@ -103,7 +62,7 @@ class Viewer:
         self.rate = float(rate)
         self.title = title
         self.server = start_server(host, port, shadows=shadows, environment=environment)
-        self.assets = assets if assets is not None else AssetCache()
+        self.assets = assets if assets is not None else AssetCache(full=full_meshes)
         self.nodes = BodyNodes(self.server, self.assets, shadows=shadows)
         self.panel = Panel(self.server, self.nodes, self._slider_moved)
         #: Configuration values by symbol (sliders, :meth:`set_values`, joint states).
@@ -237,6 +196,9 @@ class Viewer:
         n_dofs = len(self.poses.symbols) if self.poses else 0
         loading = f" · {self.nodes.pending} meshes to load" if self.nodes.pending else ""
         self._shown_version = self.version
+        if self._shown_version < 0:  # a live world's model not fetched yet
+            self.panel.status.content = f"**{self.title}** · fetching the model · update 0"
+            return
         self.panel.status.content = (
             f"**{self.title}** · version {self._shown_version} · {len(self.nodes.nodes)} "
             f"frames · {n_dofs} DoFs{loading} · update {self.updates}"
