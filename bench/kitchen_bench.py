@@ -9,8 +9,10 @@ configuration leads the behavior to constantly believe that some part of the kit
 been left open").
 
 Each row also carries the behaviour's loop figures (``tidy_loop``: robot states dropped,
-cycle p99, the largest gap between the simulator's states) and the JSON the load average
-at the start and the end (the machine is shared).
+cycle p99, the largest gap between the simulator's states), the simulator's clock
+(``sim_clock``: realtime factor, the wall seconds its clock slipped over host stalls and
+how often) and the JSON the load average at the start and the end (the machine is
+shared).
 
 Run: ``python bench/kitchen_bench.py --json [--robots pr2 fetch-omni fetch]
 [--alphas 0 0.01 0.03] [--interval 30] [--peer]`` (``fetch``: the differential drive)
@@ -90,6 +92,7 @@ def main() -> int:
             "cycle_ms_p99": round(loop.get("cycle_ms", {}).get("p99", 0.0), 3),
             "arrival_gap_ms_max": round(loop.get("arrival_gap_ms", {}).get("max", 0.0), 1),
         }
+        row["sim_clock"] = report.get("sim_clock", {})
         (peers if thesis else runs).append(row)
         print(f"kitchen_bench: {json.dumps(row)}", file=sys.stderr, flush=True)
     result = {"runs": runs} | ({"thesis_rules_peer": peers} if peers else {})

@@ -302,3 +302,30 @@ def test_kineverse_sim_has_help(capsys):
         main(["sim", "--help"])
     assert "--random-openings" in capsys.readouterr().out
     assert json.dumps  # the summary is JSON (run end to end by the kitchen test)
+
+
+@pytest.mark.parametrize("max_lag", [0.1, None])
+def test_a_host_stall_slips_the_sim_clock_instead_of_bursting(served, max_lag):
+    session = served
+    statuses: list[dict] = []
+    listener = session.declare_subscriber(
+        SimKeys("simtest").status, lambda s: statuses.append(json.loads(s.payload.to_bytes()))
+    )
+    node = SimulatorNode(session, "simtest", robot="pr2", rate=20.0, max_lag=max_lag)
+
+    def stall(node: SimulatorNode) -> None:  # the host stops this process once for 0.5 s
+        if abs(node.sim.time - 0.5) < 1e-6:
+            time.sleep(0.5)
+
+    try:
+        summary = node.run(1.5, on_tick=stall)
+    finally:
+        node.close()
+        listener.undeclare()
+    assert summary["sim_time_s"] == pytest.approx(1.5, abs=0.06)
+    if max_lag is None:  # caught up: sim time kept to wall time by a burst
+        assert summary["slips"] == 0 and summary["clock_slip_s"] == 0
+    else:
+        assert summary["slips"] >= 1 and summary["clock_slip_s"] >= 0.45
+        assert wait_for(lambda: any(s.get("slips", 0) >= 1 for s in statuses), timeout=5)
+        assert any(s["clock_slip_s"] >= 0.45 for s in statuses)

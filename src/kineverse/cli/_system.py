@@ -77,6 +77,7 @@ def run_sim(args: argparse.Namespace) -> int:
             rate=args.rate,
             observation_rate=args.observation_rate,
             realtime_factor=args.realtime_factor,
+            max_lag=None if args.max_lag < 0 else args.max_lag,
             openings=openings,
             random=args.random_openings,
             seed=args.seed,
@@ -179,6 +180,15 @@ def _add_sim(commands: Any) -> None:
         type=float,
         default=1.0,
         help="sim time per wall time; 0 = as fast as possible (default: %(default)s)",
+    )
+    p.add_argument(
+        "--max-lag",
+        type=float,
+        default=0.1,
+        metavar="S",
+        help="a stall longer than S wall seconds slips the sim clock (counted in sim/status "
+        "as clock_slip_s, slips) instead of being caught up in a burst of states; "
+        "-1: never slip (default: %(default)s)",
     )
     p.add_argument(
         "--open",

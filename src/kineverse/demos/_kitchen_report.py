@@ -12,7 +12,7 @@ import numpy as np
 from ..sim import Opening
 from ._kitchen_run import Recording
 
-__all__ = ["animate", "metrics", "plot"]
+__all__ = ["animate", "base_series", "metrics", "plot", "save_series"]
 
 CLOSED = 0.02  # the thesis' closed test: q < 0.02
 
@@ -83,6 +83,8 @@ def metrics(rec: Recording, openings: Sequence[Opening]) -> dict[str, Any]:
         "sim_reset": bool(len(stamps) > 1 and np.any(np.diff(stamps) < 0)),
         "parts": parts,
         "tidy": {k: v for k, v in rec.tidy.items() if k not in ("v", "target")},
+        # the simulator's clock: stalls of the host it slipped over (not caught up)
+        "sim_clock": {k: rec.sim.get(k) for k in ("realtime_factor", "clock_slip_s", "slips")},
         "triggers": triggers,
         "false_trigger_events": false,
         "error_series": errors,
@@ -101,8 +103,8 @@ def plot(
 
     stamps, names, truth = _truth(rec)
     column = {n: i for i, n in enumerate(names)}
-    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True,
-                             gridspec_kw={"height_ratios": [1.4, 1, 1]})  # fmt: skip
+    fig, axes = plt.subplots(4, 1, figsize=(10, 12.5), sharex=True,
+                             gridspec_kw={"height_ratios": [1.4, 1, 1, 1]})  # fmt: skip
     ax = axes[0]
     est_t = np.array([t for t, _, _ in rec.estimates])
     for k, part in enumerate(dict.fromkeys(o.part for o in openings)):
@@ -133,7 +135,8 @@ def plot(
         c = np.array(rec.commands)
         axes[2].plot(c[:, 0], c[:, 1], ".", ms=1.5)
     axes[2].set_ylabel("solve [ms]")
-    axes[2].set_xlabel("sim time [s]")
+    _plot_base(rec, axes[3])
+    axes[3].set_xlabel("sim time [s]")
     axes[2].set_title(
         f"{report['command_rate_hz']} commands/s, solve p50 {report['solve_ms']['p50']} ms, "
         f"p99 {report['solve_ms']['p99']} ms", fontsize=9,
@@ -141,6 +144,35 @@ def plot(
     fig.tight_layout()
     fig.savefig(file, dpi=110)
     plt.close(fig)
+
+
+def base_series(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
+    """Sim stamps and the robot base's (x, y, θ) from the recorded robot states."""
+    rows = [(t, v) for t, v in rec.robot if any(n.endswith("/joints/base/x") for n in v)]
+    if not rows:
+        return np.zeros(0), np.zeros((0, 3))
+    names = [next(n for n in rows[0][1] if n.endswith(f"/joints/base/{c}")) for c in
+             ("x", "y", "theta")]  # fmt: skip
+    return np.array([t for t, _ in rows]), np.array([[v[n] for n in names] for _, v in rows])
+
+
+def save_series(rec: Recording, file: FilePath) -> None:
+    """The run's time series as one ``.npz``: ``truth_t`` / ``truth`` (parts by
+    ``truth_names``), ``base_t`` / ``base`` (x, y, θ), ``commands`` (stamp, solve ms)."""
+    stamps, names, truth = _truth(rec)
+    t, pose = base_series(rec)
+    np.savez_compressed(
+        file, truth_t=stamps, truth=truth, truth_names=np.array(names), base_t=t, base=pose,
+        commands=np.array(rec.commands).reshape(-1, 2),
+    )  # fmt: skip
+
+
+def _plot_base(rec: Recording, ax: Any) -> None:
+    t, pose = base_series(rec)
+    for k, label in enumerate(("x [m]", "y [m]", "θ [rad]")):
+        ax.plot(t, pose[:, k] if len(t) else [], lw=0.9, label=f"base {label}")
+    ax.set_ylabel("base pose")
+    ax.legend(fontsize=7, ncol=3)
 
 
 def animate(frames: Sequence[FilePath], file: FilePath, *, fps: float = 8.0) -> FilePath | None:

@@ -116,6 +116,7 @@ class Recording:
     events: list[dict[str, Any]] = field(default_factory=list)
     robot: list[tuple[float, dict[str, float]]] = field(default_factory=list)
     tidy: dict[str, Any] = field(default_factory=dict)  # the behaviour's last statistics
+    sim: dict[str, Any] = field(default_factory=dict)  # the simulator's last status
 
     def __post_init__(self) -> None:
         self._lock = threading.Lock()
@@ -153,7 +154,14 @@ class Recording:
                 elif "commands" in doc:
                     self.tidy = doc
 
+        def on_sim_status(sample: Any) -> None:
+            doc = json.loads(sample.payload.to_bytes())
+            if "realtime_factor" in doc:
+                with self._lock:
+                    self.sim = doc
+
         self._subscribers = [
+            session.declare_subscriber(keys.status, on_sim_status),
             session.declare_subscriber(keys.joint_states, on_state),
             session.declare_subscriber(keys.truth, on_truth),
             session.declare_subscriber(keys.commands(robot), on_command),

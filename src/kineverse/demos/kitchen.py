@@ -16,7 +16,7 @@ from typing import Any
 from ..apps import KITCHEN, robot_setup, upload_changes
 from ..errors import KineverseError
 from ..sim import Opening
-from ._kitchen_report import animate, metrics, plot
+from ._kitchen_report import animate, metrics, plot, save_series
 from ._kitchen_run import Fault, Processes, Recording, free_endpoint
 from ._kitchen_unknown import UnknownObject, plot_unknown
 
@@ -124,6 +124,7 @@ def run(
     summary |= {"robot": robot, "alpha": noise, "duration_s": duration, "exit_codes": codes,
                 "restarts": procs.restarts, "faults": [f.__dict__ for f in faults]}  # fmt: skip
     plot(recording, openings, report, out / "kitchen.png")
+    save_series(recording, out / "series.npz")
     if unknown is not None:
         plot_unknown(unknown, recording, report["unknown_object"], out / "unknown.png")
     frames = sorted((out / "frames").glob("frame_*.png"))

@@ -38,6 +38,15 @@ class SimulatorNode:
     ``realtime_factor`` × real time (0: as fast as it can). ``timeout``: how long to
     wait for the robot's model (the mirror's queries get at least 10 s).
 
+    When the host stalls, the node falls behind its clock. A lag up to ``max_lag`` s
+    (wall time) is caught up (scheduling jitter: the mean rate stays exact); a longer
+    one *slips* the clock: sim time pauses with the stall and continues at the real-time
+    pace from there, as a real robot's time would, instead of publishing the missed
+    periods as a burst of states (which a 50 Hz consumer answers late or drops). The
+    slips are counted in ``…/sim/status`` (``clock_slip_s``, ``slips``) and in
+    :meth:`run`'s summary. ``max_lag=None``: never slip (sim time kept at
+    ``realtime_factor`` × wall time, in bursts after a stall).
+
     With ``follow`` the scene follows the served model: an object uploaded, removed or
     changed while the node runs is rebuilt into the scene at the next joint-state period,
     the rest keeping its state (:meth:`Simulation.adopt`); an object MuJoCo cannot
@@ -59,6 +68,7 @@ class SimulatorNode:
         rate: float = 50.0,
         observation_rate: float = 30.0,
         realtime_factor: float = 1.0,
+        max_lag: float | None = 0.1,
         openings: Iterable[Opening] = (),
         random: int = 0,
         seed: int = 0,
@@ -74,10 +84,15 @@ class SimulatorNode:
     ) -> None:
         if not (rate > 0 and observation_rate > 0 and realtime_factor >= 0 and alpha >= 0):
             raise SimulationError("rates must be positive, realtime factor and noise ≥ 0")
+        if max_lag is not None and not max_lag >= 0:
+            raise SimulationError(f"max_lag must be ≥ 0 s or None, got {max_lag}")
         self.keys = SimKeys(world)
         self.robot = Path(robot)
         self.rate, self.observation_rate = float(rate), float(observation_rate)
         self.realtime_factor = float(realtime_factor)
+        self.max_lag = None if max_lag is None else float(max_lag)
+        self.clock_slip = 0.0  # wall s the clock slipped (stalls not caught up)
+        self.slips = 0
         self.mirror = OperationsClient(session, world, timeout=max(timeout, 10.0))
         self.local = local
         self._objects = None if objects is None else [Path(o) for o in objects]
@@ -232,7 +247,8 @@ class SimulatorNode:
         period = 1.0 / self.rate
         steps = max(1, round(period / sim.timestep))
         next_observation = sim.time
-        wall0, sim0 = time.monotonic(), sim.time
+        start = wall0 = time.monotonic()  # wall0: the pace's origin, moved on by slips
+        sim0 = sim.time
         ticks = 0
         while not self._stop.is_set() and (duration is None or sim.time - sim0 < duration):
             self._adopt_pending()
@@ -249,29 +265,39 @@ class SimulatorNode:
             if on_tick is not None:
                 on_tick(self)
             if ticks % round(self.rate) == 0:
-                self._status.put(self._status_message(wall0, sim0))
+                self._status.put(self._status_message(start, sim0))
             if self.realtime_factor > 0:
                 ahead = wall0 + (sim.time - sim0) / self.realtime_factor - time.monotonic()
                 self.lag = max(0.0, -ahead)
-                if ahead > 0:
+                if self.max_lag is not None and self.lag > self.max_lag:
+                    wall0 += self.lag  # slip: the stall is not made up in a burst
+                    self.clock_slip += self.lag
+                    self.slips += 1
+                    self.lag = 0.0
+                elif ahead > 0:
                     self._stop.wait(ahead)
-        wall = time.monotonic() - wall0
+        wall = time.monotonic() - start
         return {
             "sim_time_s": round(sim.time - sim0, 3),
             "wall_time_s": round(wall, 3),
             "realtime_factor": round((sim.time - sim0) / wall, 3) if wall > 0 else None,
             "commands": self.commands,
+            "clock_slip_s": round(self.clock_slip, 3),
+            "slips": self.slips,
             "openings": [o.__dict__ for o in self.openings],
         }
 
-    def _status_message(self, wall0: float, sim0: float) -> str:
-        wall = time.monotonic() - wall0
+    def _status_message(self, start: float, sim0: float) -> str:
+        wall = time.monotonic() - start
         return json.dumps(
             {
                 "v": PROTOCOL_VERSION,
                 "stamp": self.sim.time,
                 "realtime_factor": (self.sim.time - sim0) / wall if wall > 0 else 0.0,
                 "commands": self.commands,
+                "lag_s": round(self.lag, 4),
+                "clock_slip_s": round(self.clock_slip, 4),
+                "slips": self.slips,
             }
         )
 
