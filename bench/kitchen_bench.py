@@ -93,6 +93,7 @@ def main() -> int:
             "arrival_gap_ms_max": round(loop.get("arrival_gap_ms", {}).get("max", 0.0), 1),
         }
         row["sim_clock"] = report.get("sim_clock", {})
+        row["sim_instabilities"] = report.get("sim_instabilities", 0)
         (peers if thesis else runs).append(row)
         print(f"kitchen_bench: {json.dumps(row)}", file=sys.stderr, flush=True)
     result = {"runs": runs} | ({"thesis_rules_peer": peers} if peers else {})

@@ -329,3 +329,15 @@ def test_a_host_stall_slips_the_sim_clock_instead_of_bursting(served, max_lag):
         assert summary["slips"] >= 1 and summary["clock_slip_s"] >= 0.45
         assert wait_for(lambda: any(s.get("slips", 0) >= 1 for s in statuses), timeout=5)
         assert any(s["clock_slip_s"] >= 0.45 for s in statuses)
+
+
+def test_an_unstable_step_is_restored_not_reset(sim):
+    sim.set_positions({DRAWER: 0.2})
+    sim.step(5)
+    t = sim.time
+    sim.data.qvel[sim._vadr[DRAWER]] = 1e30  # what a deep kinematic penetration can cause
+    with pytest.warns(RuntimeWarning, match="unstable"):
+        sim.step(3)
+    # MuJoCo would have reset time and every joint to 0
+    assert sim.instabilities == 1 and sim.time == pytest.approx(t + 3 * sim.timestep)
+    assert sim.positions([DRAWER])[DRAWER] == pytest.approx(0.2, abs=1e-3)

@@ -14,7 +14,7 @@ from ..errors import KineverseError
 from ..kinematics import DiffDriveJoint, Frame, OmniBaseJoint, find_wheels, insert_joint, load_urdf
 from ..model import Append, Create, Model, Path
 
-__all__ = ["KITCHEN", "ROBOTS", "RobotSetup", "robot_setup", "scenario_model"]
+__all__ = ["KITCHEN", "ROBOTS", "RobotSetup", "part_bodies", "robot_setup", "scenario_model"]
 
 KITCHEN = "iai_kitchen"
 ROBOTS = ("pr2", "fetch", "fetch-omni")
@@ -50,11 +50,31 @@ _LINKS = {
 }
 
 
+#: links next to the contact link that touch the part with it (no avoidance rows)
+_HAND = {"fetch": ("l_gripper_finger_link", "r_gripper_finger_link", "wrist_roll_link")}
+
+
+def part_bodies(model: Model, target: str) -> dict[str, list[Path]]:
+    """The bodies of each of the other parts (by DoF) of ``target``'s object."""
+    from ..kinematics import bodies_moving_with
+
+    obj = target.split("/joints/", 1)[0]
+    mine = set(bodies_moving_with(model, [km.Position(target)]))
+    out: dict[str, list[Path]] = {}
+    for joint in model.get(obj).joints.values():
+        for s in joint.dofs():
+            if s.dof != target:
+                out[s.dof] = [b for b in bodies_moving_with(model, [s]) if b not in mine]
+    return {d: b for d, b in out.items() if b}
+
+
 @dataclass(frozen=True)
 class RobotSetup:
     """What the programs need to know of a robot: its model path, base joint and kind,
     the link that pushes, the camera link and its view axis, the resting pose (joint
-    names → q) and the waiting pose (x, y, θ) of the idle behaviour."""
+    names → q) and the waiting pose (x, y, θ) of the idle behaviour; ``approach``: for a
+    base that cannot move sideways, the distance [m] in front of a part the base drives
+    to before it pushes (None: push from where it stands)."""
 
     name: str
     prefix: str
@@ -64,6 +84,7 @@ class RobotSetup:
     camera_axis: tuple[float, float, float]
     rest: dict[str, float] = field(default_factory=dict)
     waiting: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    approach: float | None = None  # a diff drive's standoff in front of a part to push [m]
 
     @property
     def base(self) -> str:
@@ -76,9 +97,20 @@ class RobotSetup:
         to ``goal`` with this robot's pushing link, looking at it with its camera, for a
         closed loop at 50 Hz on measured robot states and a tracked (lagging, noisy)
         ``target``: the robot follows its push (``follow_rate`` 1/s) and its touch
-        corrects the tracked value (``contact_correction``)."""
-        from ..motion import PushingController
+        corrects the tracked value (``contact_correction``). A differential drive turns
+        where its arm may sweep the object's other parts: its links (but the hand) get
+        soft avoidance rows against those parts' bodies (``avoidance.ignore`` takes the
+        closed ones out per cycle, so a closed drawer's front beside the pushed one does
+        not hold the arm off)."""
+        from ..motion import AvoidanceOptions, PushingController
 
+        avoid = None
+        if self.base_kind == "diff-drive":  # it turns where its arm may sweep open parts
+            others = part_bodies(model, target)
+            if others:
+                hand = tuple(f"{self.prefix}/links/{n}" for n in _HAND.get(self.name, ()))
+                bodies = tuple(b for found in others.values() for b in found)
+                avoid = AvoidanceOptions(bodies, weight=10.0, ignore=hand)
         return PushingController(
             model,
             scene,
@@ -91,6 +123,7 @@ class RobotSetup:
             camera_axis=self.camera_axis,
             follow_rate=1.0,
             contact_correction=True,
+            avoid=avoid,
             backend=backend,
             dt=0.02,
         )
@@ -104,7 +137,8 @@ def robot_setup(robot: str) -> RobotSetup:
     link, camera, axis = _LINKS[name]
     rest = {k: v for k, v in _TUCKED[name].items()}
     kind = "diff-drive" if robot == "fetch" else "omni"
-    return RobotSetup(name, name, kind, link, camera, axis, rest)
+    approach = None
+    return RobotSetup(name, name, kind, link, camera, axis, rest, approach=approach)
 
 
 def scenario_model(robot: str) -> Model:

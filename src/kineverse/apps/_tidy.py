@@ -17,12 +17,13 @@ import numpy as np
 from .. import math as km
 from ..errors import KineverseError, QPError
 from ..model import Path
-from ..motion import position_limits
+from ..motion import AvoidanceOptions, position_limits
 from ..network import PROTOCOL_VERSION, OperationsClient
 from ..sim import SimKeys, command_message, read_state
+from ._drive import Approach
 from ._idle import IdleController, robot_positions
 from ._monitor import OpenMonitor
-from ._scenario import RobotSetup
+from ._scenario import RobotSetup, part_bodies
 
 __all__ = ["TidyBehaviour"]
 
@@ -90,7 +91,12 @@ class TidyBehaviour:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 self.scene = CollisionScene(self.model, on_error="warn")
-            self.idle = IdleController(self.model, setup, backend=backend)
+            avoid = None
+            if setup.base_kind == "diff-drive":  # it turns next to open parts
+                avoid = AvoidanceOptions(str(object), weight=10.0)
+            self.idle = IdleController(
+                self.model, setup, backend=backend, scene=self.scene, avoid=avoid
+            )
         except BaseException:
             self.mirror.close()
             raise
@@ -103,6 +109,8 @@ class TidyBehaviour:
         self.monitor = OpenMonitor([s.dof for s in self.dofs], **(monitor or {}))
         self.objects = [str(self.object)]
         self._pushers: dict[str, Any] = {}
+        self._others: dict[str, dict[str, list[Path]]] = {}  # per pushed DoF: other parts
+        self._ignored: dict[str, set[Path]] = {}  # per pushed DoF: bodies never avoided
         self._building = threading.Lock()
         self.backend = backend
         self._backends: dict[str, Any] = {}  # per DoF, where not ``backend``
@@ -111,6 +119,7 @@ class TidyBehaviour:
         self.target: str | None = None
         self._target_since = 0.0
         self._failing_since: float | None = None
+        self._approach: Approach | None = None
         self._opened_at: dict[str, float] = {}
         self._attempts: dict[str, int] = {}
         self.events: list[dict[str, Any]] = []
@@ -225,12 +234,23 @@ class TidyBehaviour:
             triggered = self._choose(stamp, tracked)
             target = self.target
         if triggered and target is not None:  # built outside the lock: it may compile
-            self._pusher(target).reset()
+            self._approach = self._approach_to(target, stamp, tracked)
+            if self._approach is None:
+                self._pusher(target).reset()
+            else:  # built while the base drives there
+                threading.Thread(target=self._pusher, args=(target,), daemon=True).start()
         start = time.perf_counter()
-        if target is not None:
+        command = None
+        if target is not None and self._approach is not None:
+            command = self._approach.command(self.idle, self._with_parts(tracked), stamp, dt)
+            if command is None:  # there: push
+                self._approach = None
+                self._event("approached", target, stamp, tracked.get(target, 0.0))
+                self._pusher(target).reset()
+        if command is None and target is not None:
             command = self._push(target, stamp, dt, tracked)
-        else:
-            command = self.idle.step(self.robot, stamp, dt)
+        elif command is None:
+            command = self.idle.step(self._with_parts(tracked), stamp, dt)
         solve_ms = (time.perf_counter() - start) * 1e3
         self.solve_ms.append(solve_ms)
         prefix = f"{self.setup.prefix}/"
@@ -241,6 +261,14 @@ class TidyBehaviour:
         if self.commands % 50 == 0:
             self._status.put(json.dumps({"v": PROTOCOL_VERSION, **self.stats()}))
 
+    def _with_parts(self, tracked: dict[str, float]) -> dict[km.Symbol, float]:
+        """The robot's state with the parts' tracked values (clipped into their limits):
+        where avoidance rows see them."""
+        parts: dict[km.Symbol, float] = {
+            km.Position(d): _clip(q, self._range.get(d)) for d, q in tracked.items()
+        }
+        return {**parts, **self.robot}
+
     def _push(
         self, target: str, stamp: float, dt: float, tracked: dict[str, float]
     ) -> dict[km.Symbol, float]:
@@ -249,6 +277,12 @@ class TidyBehaviour:
         pusher corrected from touch goes to the monitor too (the robot feels the part)."""
         pusher = self._pusher(target)
         state = dict(self.robot)
+        if pusher.avoidance is not None:  # the other parts where tracked, closed ones ignored
+            state = self._with_parts(tracked)
+            shut = self.monitor.open_above
+            closed = {b for d, found in self._others[target].items()
+                      if state.get(km.Position(d), 0.0) < shut for b in found}  # fmt: skip
+            pusher.avoidance.ignore = self._ignored[target] | closed
         state[km.Position(target)] = _clip(tracked.get(target, 0.0), self._range.get(target))
         try:
             command = pusher.step(state, dt)
@@ -265,6 +299,16 @@ class TidyBehaviour:
             with self._lock:
                 self.monitor.update(stamp, {target: felt})
         return command
+
+    def _approach_to(self, dof: str, stamp: float, tracked: dict[str, float]) -> Approach | None:
+        """A diff drive's way to the part first (:class:`Approach`), else None."""
+        if self.setup.approach is None:
+            return None
+        q = _clip(tracked.get(dof, 0.0), self._range.get(dof))
+        try:
+            return Approach(self.model, dof, q, stamp, standoff=self.setup.approach, timeout=15.0)
+        except (KineverseError, ValueError):
+            return None
 
     def _choose(self, stamp: float, tracked: dict[str, float]) -> bool:
         """End the current push if it is over; pick the next target: the open DoF tried
@@ -295,7 +339,7 @@ class TidyBehaviour:
             self._attempts[dof] = self._attempts.get(dof, 0) + 1
             if why:
                 warnings.warn(f"tidy: push of {dof} {kind}: {why}", RuntimeWarning, stacklevel=2)
-        self.target = None
+        self.target, self._approach = None, None
 
     def _pusher(self, dof: str) -> Any:
         with self._building:
@@ -307,6 +351,9 @@ class TidyBehaviour:
         found = self._pushers[dof] = self.setup.pushing_controller(
             self.model, self.scene, dof, goal=goal, backend=self._backends.get(dof, self.backend)
         )
+        if found.avoidance is not None:
+            self._others[dof] = part_bodies(self.model, dof)
+            self._ignored[dof] = set(found.avoidance.ignore)
         return found
 
     def prepare(self, dofs: list[str] | None = None) -> None:

@@ -85,6 +85,8 @@ def metrics(rec: Recording, openings: Sequence[Opening]) -> dict[str, Any]:
         "tidy": {k: v for k, v in rec.tidy.items() if k not in ("v", "target")},
         # the simulator's clock: stalls of the host it slipped over (not caught up)
         "sim_clock": {k: rec.sim.get(k) for k in ("realtime_factor", "clock_slip_s", "slips")},
+        # steps MuJoCo found unstable, restored by the simulator (sim_reset: reset instead)
+        "sim_instabilities": rec.sim.get("instabilities", 0),
         "triggers": triggers,
         "false_trigger_events": false,
         "error_series": errors,

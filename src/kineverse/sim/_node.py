@@ -284,6 +284,7 @@ class SimulatorNode:
             "commands": self.commands,
             "clock_slip_s": round(self.clock_slip, 3),
             "slips": self.slips,
+            "instabilities": self.sim.instabilities,
             "openings": [o.__dict__ for o in self.openings],
         }
 
@@ -295,6 +296,7 @@ class SimulatorNode:
                 "stamp": self.sim.time,
                 "realtime_factor": (self.sim.time - sim0) / wall if wall > 0 else 0.0,
                 "commands": self.commands,
+                "instabilities": self.sim.instabilities,
                 "lag_s": round(self.lag, 4),
                 "clock_slip_s": round(self.clock_slip, 4),
                 "slips": self.slips,

@@ -59,6 +59,7 @@ class Simulation:
         self._openings: list[Opening] = []
         self._active: list[tuple[Opening, float, float]] = []  # opening, start q, start t
         self.commands_received = 0
+        self.instabilities = 0  # steps MuJoCo found unstable (restored, see step)
         self._warned: set[str] = set()
         self._install(self.build(model))
         mujoco.mj_forward(self.mj, self.data)
@@ -268,15 +269,36 @@ class Simulation:
 
     # -- stepping ------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
-        """Advance by ``n`` physics steps."""
+        """Advance by ``n`` physics steps. Where MuJoCo finds the simulation unstable
+        (NaN, Inf or huge accelerations) it resets it — time and every joint back to the
+        start; instead, the step's starting positions are restored at rest and time goes
+        on (counted in :attr:`instabilities`, warned once)."""
+        data = self.data
         for _ in range(int(n)):
+            t, qpos = data.time, data.qpos.copy()
             self._apply_openings()
             self._apply_commands()
-            mujoco.mj_step(self.mj, self.data)
+            mujoco.mj_step(self.mj, data)
+            if data.time < t:  # MuJoCo's reset
+                self._recover(t, qpos)
         for b in self.bases.values():  # contacts never move a kinematic base
             for k, dof in enumerate(b.dofs):
                 self.data.qpos[self._qadr[dof]] = self._base_pose[b.joint][k]
         mujoco.mj_kinematics(self.mj, self.data)
+
+    def _recover(self, t: float, qpos: np.ndarray) -> None:
+        self.instabilities += 1
+        if self.instabilities == 1:
+            warnings.warn(
+                f"sim: MuJoCo found the simulation unstable at t = {t:.3f} s; the step's "
+                "positions were restored at rest (counted in instabilities)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = 0.0
+        self.data.time = t + self.timestep
+        mujoco.mj_forward(self.mj, self.data)
 
     def advance(self, seconds: float) -> None:
         """Advance by ``seconds`` of sim time (whole steps)."""
