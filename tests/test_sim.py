@@ -341,3 +341,7 @@ def test_an_unstable_step_is_restored_not_reset(sim):
     # MuJoCo would have reset time and every joint to 0
     assert sim.instabilities == 1 and sim.time == pytest.approx(t + 3 * sim.timestep)
     assert sim.positions([DRAWER])[DRAWER] == pytest.approx(0.2, abs=1e-3)
+    sim.data.qpos[sim._qadr[DRAWER]] = -15.0  # a blow-up that began before MuJoCo saw it
+    sim.data.qvel[sim._vadr[DRAWER]] = 1e30
+    sim.step(2)
+    assert sim.instabilities == 2 and sim.positions([DRAWER])[DRAWER] == pytest.approx(0.0)

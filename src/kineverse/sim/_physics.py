@@ -271,33 +271,45 @@ class Simulation:
     def step(self, n: int = 1) -> None:
         """Advance by ``n`` physics steps. Where MuJoCo finds the simulation unstable
         (NaN, Inf or huge accelerations) it resets it — time and every joint back to the
-        start; instead, the step's starting positions are restored at rest and time goes
-        on (counted in :attr:`instabilities`, warned once)."""
+        start; instead, the state at the start of this call is restored at rest (bases
+        included, joints clipped into their limits, the robots' commands cleared until
+        the next one) and time goes on: counted in :attr:`instabilities`, warned once."""
         data = self.data
+        qpos, bases = data.qpos.copy(), {b: p.copy() for b, p in self._base_pose.items()}
+        end = data.time + int(n) * self.timestep
         for _ in range(int(n)):
-            t, qpos = data.time, data.qpos.copy()
+            t = data.time
             self._apply_openings()
             self._apply_commands()
             mujoco.mj_step(self.mj, data)
             if data.time < t:  # MuJoCo's reset
-                self._recover(t, qpos)
+                self._recover(t, qpos, bases, end)
+                break
         for b in self.bases.values():  # contacts never move a kinematic base
             for k, dof in enumerate(b.dofs):
                 self.data.qpos[self._qadr[dof]] = self._base_pose[b.joint][k]
         mujoco.mj_kinematics(self.mj, self.data)
 
-    def _recover(self, t: float, qpos: np.ndarray) -> None:
+    def _recover(
+        self, t: float, qpos: np.ndarray, bases: dict[str, np.ndarray], end: float
+    ) -> None:
         self.instabilities += 1
         if self.instabilities == 1:
             warnings.warn(
-                f"sim: MuJoCo found the simulation unstable at t = {t:.3f} s; the step's "
-                "positions were restored at rest (counted in instabilities)",
+                f"sim: MuJoCo found the simulation unstable at t = {t:.3f} s; the state "
+                "before was restored at rest (counted in instabilities)",
                 RuntimeWarning,
                 stacklevel=3,
             )
         self.data.qpos[:] = qpos
+        for name, j in self.joints.items():  # a blow-up may have begun before
+            lo = -np.inf if j.lower is None else j.lower
+            hi = np.inf if j.upper is None else j.upper
+            self.data.qpos[self._qadr[name]] = np.clip(self.data.qpos[self._qadr[name]], lo, hi)
         self.data.qvel[:] = 0.0
-        self.data.time = t + self.timestep
+        self._base_pose = bases
+        self._velocity.clear()
+        self.data.time = end
         mujoco.mj_forward(self.mj, self.data)
 
     def advance(self, seconds: float) -> None:
