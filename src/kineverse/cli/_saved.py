@@ -11,6 +11,7 @@ from typing import Any
 
 from ..errors import KineverseError, SerializationError
 from ._network import _Client, _connection
+from ._urdf import kind_hint
 
 
 def run_save(args: argparse.Namespace) -> int:
@@ -40,14 +41,9 @@ def run_load(args: argparse.Namespace) -> int:
             doc = prefix_document(doc, args.prefix, keep=args.keep or ["world"])
         local = Model.load(doc)  # validates (types, sequence) before anything is sent
     except SerializationError as exc:
-        head = raw[:200].lstrip()
-        hint = (
-            " (XML: a URDF goes to 'kineverse upload')"
-            if head.startswith(b"<")
-            else " (pose observations: 'kineverse estimate' reads those)"
-            if head.startswith(b"{") and b'"part"' in head
-            else ""
-        )
+        head = raw[:200]
+        json_model = head.lstrip().startswith(b"{") and b'"part"' not in head
+        hint = "" if json_model else kind_hint(head)  # (JSON: its own message says enough)
         raise KineverseError(f"{args.file} is not a saved model: {exc}{hint}") from None
     with _Client(args) as client:
         if args.prefix and client.has(args.prefix):

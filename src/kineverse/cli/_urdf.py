@@ -57,15 +57,22 @@ def load_urdf_file(model: Model, file: str, **kwargs: Any) -> Path:
         if "not well-formed XML" not in str(exc):
             raise KineverseError(cli_message(str(exc))) from None
         try:
-            head = FilePath(file).read_bytes()[:200].lstrip()
+            head = FilePath(file).read_bytes()[:200]
         except OSError:
             head = b""
-        hint = ""
-        if head.startswith(b"{") and b'"part"' in head:
-            hint = " (pose observations: 'kineverse estimate' reads those)"
-        elif head.startswith(b"{"):
-            hint = " (JSON: a saved model goes to 'kineverse load' or 'kineverse view FILE.json')"
-        raise KineverseError(f"{file} is not a URDF: {exc}{hint}") from None
+        raise KineverseError(f"{file} is not a URDF: {exc}{kind_hint(head)}") from None
+
+
+def kind_hint(head: bytes) -> str:
+    """Which command reads a file that starts with ``head`` (for a wrong-file error)."""
+    head = head.lstrip()
+    if head.startswith(b"<"):
+        return " (XML: a URDF goes to 'kineverse upload', 'inspect', 'fk' or 'view')"
+    if head.startswith(b"{") and b'"part"' in head:
+        return " (pose observations: 'kineverse estimate' reads those)"
+    if head.startswith(b"{"):
+        return " (JSON: a saved model goes to 'kineverse load' or 'kineverse view FILE.json')"
+    return ""
 
 
 def _load(args: argparse.Namespace) -> tuple[Model, Path, list[str]]:
