@@ -98,19 +98,17 @@ class RobotSetup:
         closed loop at 50 Hz on measured robot states and a tracked (lagging, noisy)
         ``target``: the robot follows its push (``follow_rate`` 1/s) and its touch
         corrects the tracked value (``contact_correction``). A differential drive turns
-        where its arm may sweep the object's other parts: its links (but the hand) get
-        soft avoidance rows against those parts' bodies (``avoidance.ignore`` takes the
-        closed ones out per cycle, so a closed drawer's front beside the pushed one does
-        not hold the arm off)."""
+        where it may sweep the object's other parts or drive into it: its links (but the
+        hand) get soft avoidance rows against the object (the tidy-up behaviour takes
+        the closed parts out of them per cycle, ``avoidance.ignore``, so a closed
+        drawer's front beside the pushed one does not hold the arm off)."""
         from ..motion import AvoidanceOptions, PushingController
 
         avoid = None
-        if self.base_kind == "diff-drive":  # it turns where its arm may sweep open parts
-            others = part_bodies(model, target)
-            if others:
-                hand = tuple(f"{self.prefix}/links/{n}" for n in _HAND.get(self.name, ()))
-                bodies = tuple(b for found in others.values() for b in found)
-                avoid = AvoidanceOptions(bodies, weight=10.0, ignore=hand)
+        if self.base_kind == "diff-drive":  # it turns where it may sweep other parts
+            hand = tuple(f"{self.prefix}/links/{n}" for n in _HAND.get(self.name, ()))
+            part_of = target.split("/joints/", 1)[0]  # the pushed part's object
+            avoid = AvoidanceOptions(part_of, weight=10.0, ignore=hand)
         return PushingController(
             model,
             scene,
