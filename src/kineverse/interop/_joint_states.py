@@ -1,5 +1,6 @@
 """Joint-state messages of the frame publisher's stream (``kineverse/<world>/joint_states``)
-as the tools read them: {"v": 1, "name": [...], "position": [...], "source"?: id}."""
+as the tools read them: {"v": 2, "name": [...], "position": [...], "source"?: id}; they are
+built by :func:`kineverse.network.joint_state_message`."""
 
 from __future__ import annotations
 
@@ -10,15 +11,7 @@ from typing import Any
 from .. import math as km
 from ..errors import SymbolError
 
-__all__ = ["joint_state_payload", "read_joint_state"]
-
-
-def joint_state_payload(values: dict[km.Symbol, float], source: str) -> str:
-    """A joint-state message naming the symbols, tagged with the sender's ``source``."""
-    names = [s.name for s in values]
-    return json.dumps(
-        {"v": 1, "name": names, "position": [float(v) for v in values.values()], "source": source}
-    )
+__all__ = ["read_joint_state"]
 
 
 def read_joint_state(

@@ -34,13 +34,19 @@ __all__ = [
 ]
 
 
-def joint_state_message(values: Mapping[Any, float]) -> str:
+def joint_state_message(values: Mapping[Any, float], *, source: str | None = None) -> str:
     """A joint-state message ``{"v": 2, "name": [...], "position": [...]}`` from
-    {joint path, DoF symbol or joint name: position}."""
+    {joint path, DoF symbol or joint name: position}; ``source`` (e.g. a viewer's id, so
+    it can skip its own messages) is added as ``"source"``."""
     names = [k.name if isinstance(k, km.Symbol) else str(k) for k in values]
-    return json.dumps(
-        {"v": PROTOCOL_VERSION, "name": names, "position": [float(v) for v in values.values()]}
-    )
+    doc: dict[str, Any] = {
+        "v": PROTOCOL_VERSION,
+        "name": names,
+        "position": [float(v) for v in values.values()],
+    }
+    if source is not None:
+        doc["source"] = source
+    return json.dumps(doc)
 
 
 class FramePublisher(PeriodicPublisher):

@@ -9,7 +9,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from .. import math as km
-from ..interop._joint_states import joint_state_payload, read_joint_state
+from ..interop._joint_states import read_joint_state
 from ..model import Model, PathLike
 from ._viewer import Viewer
 
@@ -27,7 +27,7 @@ class LiveViewer(Viewer):
     shipped and installed packages; see :class:`kineverse.network.MeshGuard`): others are
     drawn as nothing and listed in ``viewer.mirror.meshes.refused``.
 
-    Moving a slider publishes a joint state ``{"v": 1, "name": [...], "position": [...]}``
+    Moving a slider publishes a joint state ``{"v": 2, "name": [...], "position": [...]}``
     on ``kineverse/<world>/joint_states`` (the frame publisher's input); joint states that
     other programs publish there move the view and the sliders.
     """
@@ -84,7 +84,9 @@ class LiveViewer(Viewer):
         return self.mirror.version if self.mirror is not None else -1
 
     def _publish(self, values: dict[km.Symbol, float]) -> None:
-        self._publisher.put(joint_state_payload(values, self.source))
+        from ..network import joint_state_message
+
+        self._publisher.put(joint_state_message(values, source=self.source))
 
     def _on_state(self, sample: Any) -> None:
         symbols = self.poses.symbols if self.poses is not None else ()
