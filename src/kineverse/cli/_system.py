@@ -15,9 +15,12 @@ from ._kitchen import ROBOTS, add_demo
 from ._network import _check_listening, _connection
 
 
-def _node(args: argparse.Namespace, build: Any) -> tuple[Any, Any]:
+def _node(
+    args: argparse.Namespace, build: Any, fatal: tuple[type[BaseException], ...] = ()
+) -> tuple[Any, Any]:
     """A session and ``build(session)``, retried until ``--timeout`` while the server is
-    not there yet (a node restarted during a server restart waits for it)."""
+    not there yet (a node restarted during a server restart waits for it); ``fatal``
+    errors (a setup that waiting cannot fix) are raised at once."""
     import time
 
     from ..network import open_session
@@ -31,6 +34,9 @@ def _node(args: argparse.Namespace, build: Any) -> tuple[Any, Any]:
     while True:
         try:
             return session, build(session)
+        except fatal:
+            session.close()
+            raise
         except KineverseError as exc:
             if time.monotonic() > deadline:
                 session.close()
@@ -62,6 +68,7 @@ def _stop_on_signal(stop: Any) -> None:
 
 def run_sim(args: argparse.Namespace) -> int:
     from ..sim import SimulatorNode, local_model, parse_local_object, parse_opening
+    from ..sim._types import SetupError
 
     openings = [parse_opening(o) for o in args.open or ()]
     local = [parse_local_object(o) for o in args.local_object or ()]
@@ -89,6 +96,7 @@ def run_sim(args: argparse.Namespace) -> int:
             follow=not args.no_follow,
             local=local_model(local) if local else None,
         ),
+        fatal=(SetupError,),
     )
     _stop_on_signal(node.stop)
     recorder = None
@@ -109,8 +117,9 @@ def run_sim(args: argparse.Namespace) -> int:
         if recorder is not None:
             recorder(node)
 
+    passive = ", ".join(map(str, node.passive)) or "no objects"
     print(
-        f"kineverse: simulating {args.robot} with {', '.join(map(str, node.passive))} "
+        f"kineverse: simulating {args.robot} with {passive} "
         f"(camera {node.camera}, α = {args.noise:g}); commands on "
         f"{node.keys.commands(str(node.robot))}, observations on {node.keys.observations}",
         file=sys.stderr,

@@ -20,7 +20,7 @@ from ._messages import SimKeys, observation_message, read_command, state_message
 from ._mjcf import articulated_objects
 from ._observe import PoseObserver
 from ._physics import Simulation
-from ._types import MjcfScene, SimulationError
+from ._types import MjcfScene, SetupError, SimulationError
 
 __all__ = ["SimulatorNode"]
 
@@ -83,9 +83,9 @@ class SimulatorNode:
         **options: Any,
     ) -> None:
         if not (rate > 0 and observation_rate > 0 and realtime_factor >= 0 and alpha >= 0):
-            raise SimulationError("rates must be positive, realtime factor and noise ≥ 0")
+            raise SetupError("rates must be positive, realtime factor and noise ≥ 0")
         if max_lag is not None and not max_lag >= 0:
-            raise SimulationError(f"max_lag must be ≥ 0 s or None, got {max_lag}")
+            raise SetupError(f"max_lag must be ≥ 0 s or None, got {max_lag}")
         self.keys = SimKeys(world)
         self.robot = Path(robot)
         self.rate, self.observation_rate = float(rate), float(observation_rate)
@@ -159,9 +159,14 @@ class SimulatorNode:
             for candidate in (str(n), f"{self.robot}/links/{n}"):
                 if candidate in links:
                     return Path(candidate)
-        raise SimulationError(
+        prefix = f"{self.robot}/links/"
+        short = [str(p)[len(prefix) :] for p in links if str(p).startswith(prefix)]
+        liked = [n for n in short if any(w in n for w in ("camera", "head", "optical", "rgb"))]
+        shown = liked or short
+        more = f", … ({len(shown) - 12} more)" if len(shown) > 12 else ""
+        raise SetupError(
             f"camera link {camera or ' or '.join(CAMERAS)} not found in {self.robot}: "
-            "name one with --camera LINK"
+            f"name one with --camera LINK (links: {', '.join(shown[:12]) + more or 'none'})"
         )
 
     # -- following the model ------------------------------------------------------------------

@@ -10,12 +10,17 @@ from .. import math as km
 from ..errors import KineverseError
 from ..model import Path
 
-__all__ = ["BaseDrive", "MjcfScene", "SceneChange", "SimJoint", "SimulationError"]
+__all__ = ["BaseDrive", "MjcfScene", "SceneChange", "SetupError", "SimJoint", "SimulationError"]
 
 
 class SimulationError(KineverseError):
     """The model cannot be simulated as asked (an unsupported joint type, an unknown
     object or part, a bad disturbance); the message names it."""
+
+
+class SetupError(SimulationError):
+    """A setup that waiting cannot fix (e.g. no camera link): the message names the
+    option to change. ``kineverse sim`` fails at once on it instead of retrying."""
 
 
 @dataclass(frozen=True)
