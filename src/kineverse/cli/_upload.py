@@ -10,7 +10,7 @@ from typing import Any
 
 from ..errors import KineverseError
 from ._network import _Client, _connection
-from ._urdf import _packages, add_package_option, cli_message, load_urdf_file
+from ._urdf import _packages, add_package_option, cli_message, load_urdf_file, xacro_args
 
 
 def _say(message: str) -> None:
@@ -79,7 +79,11 @@ def _operations(args: argparse.Namespace, client: Any) -> tuple[list[Any], Any]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         prefix = load_urdf_file(
-            scratch, args.file, prefix=args.prefix, packages=_packages(args.package)
+            scratch,
+            args.file,
+            prefix=args.prefix,
+            packages=_packages(args.package),
+            xacro_args=xacro_args(args.xacro_arg),
         )
     for w in caught:
         _say(f"warning: {cli_message(str(w.message))}")

@@ -31,7 +31,31 @@ def _packages(items: list[str]) -> dict[str, str]:
     return out
 
 
+def xacro_args(items: list[str] | None) -> dict[str, str]:
+    """``--xacro-arg NAME:=VALUE`` values as a map (the xacro command line's form)."""
+    out = {}
+    for item in items or ():
+        name, sep, value = item.partition(":=")
+        if not sep or not name.strip():
+            raise KineverseError(
+                f"--xacro-arg expects NAME:=VALUE (e.g. ur_type:=ur5e), got {item!r}"
+            )
+        out[name.strip()] = value
+    return out
+
+
+def add_xacro_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--xacro-arg",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="a xacro file's <xacro:arg> value, e.g. ur_type:=ur5e (repeatable)",
+    )
+
+
 def add_package_option(p: argparse.ArgumentParser) -> None:
+    """``--package NAME=DIR`` and ``--xacro-arg NAME:=VALUE`` of a command reading URDF."""
     p.add_argument(
         "--package",
         action="append",
@@ -40,6 +64,7 @@ def add_package_option(p: argparse.ArgumentParser) -> None:
         help="where package://NAME/ points (repeatable); otherwise ROS_PACKAGE_PATH, the "
         "file's ancestors and the models shipped with Kineverse are searched",
     )
+    add_xacro_option(p)
 
 
 def cli_message(text: str) -> str:
@@ -84,6 +109,7 @@ def _load(args: argparse.Namespace) -> tuple[Model, Path, list[str]]:
             args.file,
             prefix="robot",
             packages=_packages(args.package),
+            xacro_args=xacro_args(args.xacro_arg),
             missing_meshes="ignore" if args.no_meshes else "warn",  # neither reads meshes
         )
     return model, path, [cli_message(str(w.message)) for w in caught]

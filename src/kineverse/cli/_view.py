@@ -14,7 +14,7 @@ from typing import Any
 
 from ..errors import KineverseError
 from ._network import DEFAULT_ENDPOINT, _session, _wait_for_stop
-from ._urdf import _packages, cli_message, load_urdf_file
+from ._urdf import _packages, add_xacro_option, cli_message, load_urdf_file, xacro_args
 
 
 def _needs(*modules: str, extra: str) -> None:
@@ -24,9 +24,14 @@ def _needs(*modules: str, extra: str) -> None:
 
 
 def load_model_file(
-    file: str, *, prefix: str | None = None, packages: tuple[str, ...] | list[str] = ()
+    file: str,
+    *,
+    prefix: str | None = None,
+    packages: tuple[str, ...] | list[str] = (),
+    xacro: tuple[str, ...] | list[str] = (),
 ) -> Any:
-    """A model from a URDF or xacro file, or from a saved model (JSON)."""
+    """A model from a URDF or xacro file (``xacro``: NAME:=VALUE arguments), or from a
+    saved model (JSON)."""
     from ..model import Model
 
     path = FilePath(file)
@@ -40,7 +45,13 @@ def load_model_file(
     model = Model()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        load_urdf_file(model, file, prefix=prefix, packages=_packages(list(packages)))
+        load_urdf_file(
+            model,
+            file,
+            prefix=prefix,
+            packages=_packages(list(packages)),
+            xacro_args=xacro_args(list(xacro)),
+        )
     for w in caught:
         print(f"kineverse: warning: {cli_message(str(w.message))}", file=sys.stderr)
     return model
@@ -107,7 +118,11 @@ def run_view(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())  # also while the file is read
     try:
         if args.file is not None:  # served already: the browser loads its page meanwhile
-            viewer.set_model(load_model_file(args.file, prefix=args.prefix, packages=args.package))
+            viewer.set_model(
+                load_model_file(
+                    args.file, prefix=args.prefix, packages=args.package, xacro=args.xacro_arg
+                )
+            )
         while not stop.wait(0.2):
             pass
     except KeyboardInterrupt:
@@ -215,6 +230,7 @@ def add_commands(commands: Any) -> None:
         help="where package://NAME/ points (repeatable); with --world, the only places "
         "besides ROS_PACKAGE_PATH and the installed packages where the mirror's meshes may be",
     )
+    add_xacro_option(view)
     _viewer_arguments(view)
     _world_arguments(view, required=False)
     view.set_defaults(run=run_view)

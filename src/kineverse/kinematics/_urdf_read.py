@@ -479,6 +479,7 @@ def load_urdf(
     confine_meshes: bool = False,
     base_dir: str | os.PathLike[str] | None = None,
     missing_meshes: str = "error",
+    xacro_args: Mapping[str, str] | None = None,
 ) -> Path:
     """Load a URDF (file, xacro file or XML string) into ``model`` under ``prefix``.
 
@@ -489,13 +490,14 @@ def load_urdf(
     ``confine_meshes`` resolves mesh URIs only inside the package roots (``packages``,
     ``ROS_PACKAGE_PATH``, the file's directory): for URDFs from the network; a user's own
     files load with the default (absolute paths and ``file://`` allowed). Returns the path
-    of the articulated object.
+    of the articulated object. ``xacro_args`` {name: value} set a xacro file's
+    ``<xacro:arg>`` values (``ur_type:=ur5e`` on the xacro command line).
 
     Raises:
         UrdfError: the document is malformed (the model is unchanged).
         HistoryError: the operations conflict with the model (e.g. the prefix exists).
     """
-    text, file_dir = read_urdf_text(source)
+    text, file_dir = read_urdf_text(source, xacro_args)
     with gc_paused():  # thousands of small acyclic objects: collections would cost ~20%
         robot = parse_urdf(
             text,

@@ -8,6 +8,7 @@ import math
 import os
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -100,14 +101,28 @@ def xml_text(data: str | bytes, where: str = "document") -> str:
     return text
 
 
-def read_urdf_text(source: str | os.PathLike[str]) -> tuple[str, FilePath | None]:
-    """The URDF text of a file, a xacro file or a string, and the file's directory."""
-    if isinstance(source, str) and source.lstrip("\ufeff \t\r\n").startswith("<"):
-        return xml_text(source), None
-    path = FilePath(source)
-    if not is_file(path):
-        raise UrdfError(f"no such URDF file: {str(path)[:200]}", element="document")
-    if path.suffix == ".xacro" or path.name.endswith(".urdf.xacro"):
+def read_urdf_text(
+    source: str | os.PathLike[str], xacro_args: Mapping[str, str] | None = None
+) -> tuple[str, FilePath | None]:
+    """The URDF text of a file, a xacro file or a string, and the file's directory;
+    ``xacro_args`` {name: value} are a xacro file's ``<xacro:arg>`` values (``name:=value``
+    of the xacro command line)."""
+    xacro = None
+    if not (isinstance(source, str) and source.lstrip("\ufeff \t\r\n").startswith("<")):
+        xacro = FilePath(source)
+        if not is_file(xacro):
+            raise UrdfError(f"no such URDF file: {str(xacro)[:200]}", element="document")
+    if xacro_args and (xacro is None or not _is_xacro(xacro)):
+        where = "a URDF string" if xacro is None else str(xacro)
+        raise UrdfError(
+            f"xacro arguments {', '.join(xacro_args)} given, but {where} is not a xacro file "
+            "(*.xacro)",
+            element="document",
+        )
+    if xacro is None:
+        return xml_text(str(source)), None
+    path = xacro
+    if _is_xacro(path):
         try:
             from xacrodoc import XacroDoc
         except ImportError as exc:  # pragma: no cover - depends on the installation
@@ -116,7 +131,8 @@ def read_urdf_text(source: str | os.PathLike[str]) -> tuple[str, FilePath | None
                 element="document",
             ) from exc
         try:
-            return xml_text(XacroDoc.from_file(str(path)).to_urdf_string(), str(path)), path.parent
+            doc = XacroDoc.from_file(str(path), subargs=dict(xacro_args or {}))
+            return xml_text(doc.to_urdf_string(), str(path)), path.parent
         except UrdfError:
             raise
         except Exception as exc:
@@ -126,3 +142,7 @@ def read_urdf_text(source: str | os.PathLike[str]) -> tuple[str, FilePath | None
     except OSError as exc:
         raise UrdfError(f"cannot read {path}: {exc}", element="document") from None
     return xml_text(data, str(path)), path.parent
+
+
+def _is_xacro(path: FilePath) -> bool:
+    return path.suffix == ".xacro" or path.name.endswith(".urdf.xacro")
