@@ -240,8 +240,7 @@ def test_many_parts_moving_in_turn_keep_their_structure_and_skip_most_pairs():
 def test_the_relative_pose_covariance_matches_simulated_noise():
     """The covariance `whitening` assumes for T_a⁻¹ T_b (lever arm and its correlation
     with the rotation error) is the one two noisy part observations produce."""
-    from kineverse.estimation._estimate import pair_noise
-    from kineverse.estimation._refine import whitening
+    from kineverse.estimation._noise import pair_noise, whitening
     from kineverse.estimation._se3 import vee
 
     rng = np.random.default_rng(12)
@@ -260,7 +259,7 @@ def test_the_relative_pose_covariance_matches_simulated_noise():
 
 def test_weighing_by_the_full_covariance_beats_a_scalar_noise():
     from kineverse.estimation import Noise
-    from kineverse.estimation._estimate import pair_noise
+    from kineverse.estimation._noise import pair_noise
 
     full, scalar = [], []
     for seed in range(8):

@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from .. import math as km
-from ._consensus import TRUNCATION, chi2, errors
-from ._refine import covariance, solve, whitening
+from ._consensus import TRUNCATION
+from ._noise import score, whitening
+from ._refine import covariance, solve
 from ._se3 import rotation_vectors, rotvec_matrix
 from ._symbolic import observation_rows
 
@@ -157,7 +158,7 @@ def fit_spherical(
         offset[:3, 3] = c - rest[:3, :3] @ p
         rot = obs[:, :3, :3] @ _exp(delta)
         w = rotation_vectors(rot @ offset[:3, :3].T)
-        now = chi2(errors(spherical_poses(c, offset, w), obs), noise) < TRUNCATION
+        now = score(spherical_poses(c, offset, w), obs, noise) < TRUNCATION
         if (now == inliers).all():
             break
         inliers = now

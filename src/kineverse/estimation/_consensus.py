@@ -13,13 +13,16 @@ import math
 
 import numpy as np
 
+from ._noise import score
 from ._se3 import angles, basis, rodrigues, screw_poses, slide_poses, vee
 
-__all__ = ["TRUNCATION", "chi2", "consensus", "errors", "predict", "values"]
+__all__ = ["TRUNCATION", "consensus", "errors", "predict", "values"]
 
 TRUNCATION = 22.46
 """χ²₆ at 0.999: an observation whose normalised squared error exceeds this is an outlier."""
-_SAMPLES = 30
+_SAMPLES = 30  # at most
+_MIN_SAMPLES = 8  # at least: both kinds of guided sample (see consensus) get their turns
+_CONFIDENCE = 0.999  # that some sample drawn is all inliers (adaptive termination)
 _SCORED = 64  # observations a sample is scored on (the best is then scored on all)
 
 
@@ -29,11 +32,6 @@ def errors(pred: np.ndarray, obs: np.ndarray) -> np.ndarray:
     dp = np.linalg.norm(obs[:, :3, 3] - pred[:, :3, 3], axis=1)
     dr = angles(np.swapaxes(pred[:, :3, :3], 1, 2) @ obs[:, :3, :3])
     return np.stack([dp, dr], axis=1)
-
-
-def chi2(err: np.ndarray, noise) -> np.ndarray:
-    """(n,): the squared errors ``err`` (from :func:`errors`) in units of ``noise``."""
-    return (err[:, 0] / noise.position) ** 2 + (err[:, 1] / noise.rotation) ** 2
 
 
 def predict(family, axis, origin, pitch, offset, q) -> np.ndarray:
@@ -71,7 +69,7 @@ def values(family, axis, origin, pitch, offset, obs, noise) -> np.ndarray:
         return _unwrap(q_rot)
     r = obs[:, :3, 3] - origin
     q_pos = np.arctan2(r @ v, r @ u) - np.arctan2(r0 @ v, r0 @ u)
-    q_pos = q_rot + np.angle(np.exp(1j * (q_pos - q_rot)))
+    q_pos = q_rot + (q_pos - q_rot + np.pi) % (2 * np.pi) - np.pi  # the nearest turn
     w_rot, w_pos = noise.rotation**-2, (radius / noise.position) ** 2
     return _unwrap((w_rot * q_rot + w_pos * q_pos) / (w_rot + w_pos))
 
@@ -135,14 +133,22 @@ def consensus(
     noise,
     rng: np.random.Generator,
     moving: np.ndarray | None = None,
+    rest: np.ndarray | None = None,
 ) -> tuple | None:
     """MSAC: the (axis, origin, pitch, offset, q) of the minimal sample whose truncated
     cost is lowest, or None if no sample shows enough motion.
 
     A joint that moves in a small share of the observations (one drawer among twenty
     parts) would rarely be sampled: with ``moving`` (indices of observations away from
-    the rest pose) every other sample takes its second and third pose from those. Samples
-    are scored on a subset: at most 64 observations, half of them moving ones."""
+    the rest pose) every other sample takes its second and third pose from those, and
+    every other of those its first from ``rest`` if given (the fixed fit's, averaged over
+    the observations at rest: a single observation's noise in the offset F is in every
+    prediction). Samples are scored on a subset: at most 64 observations, half of them
+    moving ones. Sampling stops once a sample of only inliers has been drawn with 99.9 %
+    probability, at the best sample's inlier share w (among the moving observations if
+    guided): after log(0.001) / log(1 − wᵐ) samples (of the guided ones if guided; m: the
+    poses a candidate depends on, 2; 3 for a plane from translations), at least 8, at
+    most 30."""
     n = len(obs)
     focus = moving if moving is not None and len(moving) >= 2 else None
     subset = rng.choice(n, size=min(_SCORED, n), replace=False)
@@ -150,25 +156,42 @@ def consensus(
         subset = np.union1d(
             subset[: _SCORED // 2], rng.choice(focus, min(_SCORED // 2, len(focus)))
         )
-    part = obs[np.sort(subset)]
-    best, best_cost = None, np.inf
+    subset = np.sort(subset)
+    part = obs[subset]
+    # the share that counts for termination: of the moving observations, if guided (the
+    # rest pose alone explains the others)
+    judged = np.isin(subset, focus) if focus is not None else np.ones(len(subset), bool)
+    pool = obs if rest is None else np.concatenate([obs, rest[None]])
+    best, best_cost, needed = None, np.inf, _SAMPLES
+    m = 3 if family == "planar" else 2
     for s in range(_SAMPLES):
+        if s >= max(needed, _MIN_SAMPLES):
+            break
         if focus is not None and s % 2 == 0:
-            sample = np.r_[rng.integers(n), rng.choice(focus, size=2, replace=len(focus) < 3)]
+            # index n: the rest pose (every other time: it may lie off the motion's path)
+            first = n if rest is not None and s % 4 == 0 else rng.integers(n)
+            sample = np.r_[first, rng.choice(focus, size=2, replace=len(focus) < 3)]
             if sample[0] in sample[1:] or sample[1] == sample[2]:
                 continue
         else:
             sample = rng.choice(n, size=3, replace=False)
-        cand = _candidate(family, obs, sample, noise)
+        cand = _candidate(family, pool, sample, noise)
         if cand is None:
             continue
         axis, origin, pitch = cand
-        offset = obs[sample[0]]
+        offset = pool[sample[0]]
         q = values(family, axis, origin, pitch, offset, part, noise)
-        err = errors(predict(family, axis, origin, pitch, offset, q), part)
-        cost = np.minimum(chi2(err, noise), TRUNCATION).sum()
+        pred = predict(family, axis, origin, pitch, offset, q)
+        sq = score(pred, part, noise)
+        cost = np.minimum(sq, TRUNCATION).sum()
         if cost < best_cost:
             best, best_cost = (axis, origin, pitch, offset), cost
+            w = float(np.mean(sq[judged] < TRUNCATION)) if judged.any() else 0.0
+            if w**m > 1 - 1e-9:
+                needed = 0
+            elif w > 0:
+                needed = math.ceil(math.log(1 - _CONFIDENCE) / math.log(1 - w**m))
+                needed *= 1 if focus is None else 2  # every other sample is guided
     if best is None:
         return None
     return (*best, values(family, *best, obs, noise))

@@ -20,12 +20,11 @@ from ._families import (
     TRUNCATION,
     FamilyFit,
     Noise,
-    chi2,
-    errors,
     excess,
     fit_family,
     simplest,
 )
+from ._noise import pair_noise, score
 from ._observations import relative_poses, validate_observations
 from ._pairs import compound_pairs, moving, wild_steps
 
@@ -41,7 +40,8 @@ _LATE = ("planar", "spherical", "path")  # fitted only if they could beat the 1-
 class Edge:
     """The articulation of ``child`` relative to ``parent``: the selected ``fit`` (None
     if nothing is identifiable), every family's fit by name (``candidates``),
-    ``identifiable`` and, if not, the ``reason``."""
+    ``identifiable`` and, if not, the ``reason``; ``ignore``: the time steps where either
+    part's own observation is an outlier (left out of :attr:`weight`)."""
 
     parent: str
     child: str
@@ -49,6 +49,7 @@ class Edge:
     candidates: dict[str, FamilyFit]
     identifiable: bool
     reason: str = ""
+    ignore: np.ndarray | None = None
 
     @property
     def family(self) -> str | None:
@@ -57,10 +58,17 @@ class Edge:
 
     @property
     def weight(self) -> float:
-        """The edge's cost in the spanning tree: the selected fit's BIC per observation."""
+        """The edge's cost in the spanning tree: the selected fit's criterion per
+        observation, over the steps not in ``ignore``. A part's outliers show in every
+        pair it belongs to; counted there, they would make the part with the fewest
+        the hub of the tree."""
         if self.fit is None:
             return np.inf
-        return self.fit.bic / len(self.fit.values)
+        fit = self.fit
+        if self.ignore is None or fit.costs is None or self.ignore.all():
+            return fit.bic / len(fit.values)
+        keep = ~self.ignore
+        return float((fit.costs[keep].sum() + fit.bic - fit.cost) / keep.sum())
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,7 +97,7 @@ def _doubt(fit: FamilyFit, noise: Noise) -> str:
     if fit.family == "fixed":
         return ""
     rest = np.repeat(fit.offset[None], len(fit.values), axis=0)
-    moved = (chi2(errors(rest, fit.poses()), noise) > TRUNCATION) & fit.inliers
+    moved = (score(rest, fit.poses(), noise) > TRUNCATION) & fit.inliers
     if moved.sum() < _MIN_MOVING:
         return f"no significant motion for a {fit.family} joint (beyond the noise)"
     if (
@@ -127,18 +135,18 @@ def _select(
             if family not in fits and (fit := fit_family(family, rel, noise, rest=rest)):
                 fits[family] = fit
     if not fits:
-        return Edge(parent, child, None, {}, False, "no family shows enough motion to fit")
-    best = simplest(min(fits.values(), key=lambda f: f.bic), fits)
-    why = _doubt(best, noise)
-    fixed = fits.get("fixed")
-    if why and fixed is not None and not _doubt(fixed, noise):
-        # the motion is not significant (or not more than the fixed fit explains as
-        # well): the parts move together
-        if why.startswith("no significant") or fixed.inliers.mean() > best.inliers.mean() - 0.1:
-            best, why = fixed, ""
-    if why:
-        return Edge(parent, child, None, fits, False, f"{parent} -> {child}: {why}")
-    return Edge(parent, child, best, fits, True)
+        reason = "no family shows enough motion to fit"
+        return Edge(parent, child, None, {}, False, reason, wild)
+    # the lowest criterion (with the rules of `simplest`) among the families that identify
+    # a joint: a fit whose axis the data leave open gives way to the next, one without
+    # significant motion to the fixed
+    ranked = sorted(fits.values(), key=lambda f: f.bic)
+    first = simplest(ranked[0], fits)
+    for fit in [first, *(f for f in ranked if f is not first)]:
+        if not _doubt(fit, noise):
+            return Edge(parent, child, fit, fits, True, "", wild)
+    why = _doubt(ranked[0], noise)
+    return Edge(parent, child, None, fits, False, f"{parent} -> {child}: {why}", wild)
 
 
 def _may_win(
@@ -166,34 +174,14 @@ def _may_win(
     log_n = float(np.log(len(rel)))
     price = (PARAMS[family] - PARAMS[best.family]) * (log_n - 1)
     price += (DOFS[family] - DOFS[best.family]) * log_n * explained
-    return unexplained * TRUNCATION + excess(best, noise) > price
-
-
-def pair_noise(noise: Noise, rel: np.ndarray) -> Noise:
-    """The noise of relative poses T_a⁻¹ T_b when each part's pose has ``noise`` (in its
-    own frame): both parts' errors add, and the parent's rotation error moves the child's
-    position by the lever arm between them."""
-    lever2 = float(np.mean(np.sum(rel[:, :3, 3] ** 2, axis=1)))
-    position = np.sqrt(2 * noise.position**2 + 2 / 3 * noise.rotation**2 * lever2)
-    rotation = float(np.sqrt(2) * noise.rotation)
-    return PairNoise(position=float(position), rotation=rotation, each=noise)
-
-
-@dataclass(frozen=True)
-class PairNoise(Noise):
-    """A pair's noise (the scalar bound :func:`pair_noise` gives, for sample consensus
-    and inlier tests) with the parts' own noise ``each``, from which least squares
-    weighs every observation by its full covariance (see
-    :func:`kineverse.estimation._refine.whitening`)."""
-
-    each: Noise | None = None
+    return unexplained * TRUNCATION + excess(best, rel, noise) > price
 
 
 def _invert(edge: Edge) -> Edge:
     """The same articulation seen from the child: T⁻¹(q) expressed as M'(q) · F'."""
     fits = {name: _invert_fit(fit) for name, fit in edge.candidates.items()}
     fit = None if edge.fit is None else fits[edge.fit.family]
-    return Edge(edge.child, edge.parent, fit, fits, edge.identifiable, edge.reason)
+    return replace(edge, parent=edge.child, child=edge.parent, fit=fit, candidates=fits)
 
 
 def _invert_fit(fit: FamilyFit) -> FamilyFit:
@@ -214,11 +202,7 @@ def _invert_fit(fit: FamilyFit) -> FamilyFit:
         q = values("planar", axis, None, 0.0, inv, np.linalg.inv(fit.poses()), None)
     if fit.family == "path":  # the same curve, inverted pose by pose
         return replace(fit, inverse=not fit.inverse)
-    return FamilyFit(
-        family=fit.family, offset=inv, values=q, residuals=fit.residuals,
-        inliers=fit.inliers, cost=fit.cost, bic=fit.bic, axis=axis, origin=origin,
-        pitch=fit.pitch, std=fit.std,
-    )  # fmt: skip
+    return replace(fit, offset=inv, values=q, axis=axis, origin=origin)
 
 
 def _spanning_tree(
@@ -252,16 +236,21 @@ def _pair_edges(
     """Every pair's edge; with ``prune``, still pairs get only the fixed family and
     compound pairs none (:mod:`._pairs`)."""
     parts = tuple(poses)
-    rels, noises, fixed, masks = {}, {}, {}, {}
-    wild = {p: wild_steps(poses[p], noise) for p in parts} if prune else {}
+    rels, noises, fixed, masks, still = {}, {}, {}, {}, set()
+    wild = {p: wild_steps(poses[p], noise) for p in parts}
     for a, b in combinations(parts, 2):
         rel = relative_poses(poses[a], poses[b])
         rels[(a, b)], noises[(a, b)] = rel, pair_noise(noise, rel)
         if prune:
-            still = fit_family("fixed", rel, noises[(a, b)])
-            assert still is not None  # the fixed family always fits
-            masks[(a, b)] = moving(rel, still.offset, noises[(a, b)], wild[a] | wild[b])
-            fixed[(a, b)] = still
+            fit = fit_family("fixed", rel, noises[(a, b)])
+            assert fit is not None  # the fixed family always fits
+            ignore = wild[a] | wild[b]
+            masks[(a, b)] = moving(rel, fit.offset, noises[(a, b)], ignore)
+            # still: not even two steps in a row away from the rest (a short motion, the
+            # rest pose in its middle, stays clear of the nine-step median)
+            if moving(rel, fit.offset, noises[(a, b)], ignore, window=3).sum() < _MIN_MOVING:
+                still.add((a, b))
+            fixed[(a, b)] = fit
     compound = compound_pairs(parts, masks, _MIN_MOVING) if prune else {}
     todo: Iterable[tuple[str, str]] = rels
     if progress:
@@ -271,16 +260,16 @@ def _pair_edges(
     pairs = {}
     for a, b in todo:
         if (a, b) in compound:
-            pairs[(a, b)] = Edge(a, b, None, {}, False, compound[(a, b)])
+            pairs[(a, b)] = Edge(a, b, None, {}, False, compound[(a, b)], wild[a] | wild[b])
             continue
         chosen = families
-        if prune and masks[(a, b)].sum() < _MIN_MOVING:
+        if (a, b) in still:
             chosen = tuple(f for f in families if f == "fixed")
             if not chosen:
                 reason = f"{a} -> {b}: no significant motion (beyond the noise)"
-                pairs[(a, b)] = Edge(a, b, None, {}, False, reason)
+                pairs[(a, b)] = Edge(a, b, None, {}, False, reason, wild[a] | wild[b])
                 continue
-        outliers = (wild[a] | wild[b]) if prune else None
+        outliers = wild[a] | wild[b]
         pairs[(a, b)] = _select(
             a, b, rels[(a, b)], chosen, noises[(a, b)], fixed.get((a, b)), outliers
         )
@@ -300,14 +289,17 @@ def estimate_articulation(
     """Estimate how observed parts move relative to each other.
 
     Every pair of parts gets every family fitted to its relative poses (sample consensus,
-    then robust least squares), the family of the lowest BIC selected (an edge that no
-    family identifies is reported as such, with the reason); the structure is
-    the minimum spanning tree over the pairs weighted by their selected BIC, directed
-    away from ``root``.
+    then robust least squares), the identifiable family of the lowest criterion
+    (BIC plus the family's prior, :data:`~kineverse.estimation._families.PRIOR`)
+    selected (an edge that no family identifies is reported as such, with the reason);
+    the structure is the minimum spanning tree over the pairs weighted by their
+    selected criterion per observation, leaving out the time steps where a part's own
+    observation is an outlier (it leaves the path between its neighbours in time),
+    directed away from ``root``.
 
     Args:
         observations: part name → its poses in a common frame, (n, 4, 4) transforms or
-            (n, 7) rows ``x y z qx qy qz qw``, one per time step.
+            (n, 7) rows ``x y z qx qy qz qw``, one per time step, in time order.
         families: the candidate families, a subset of :data:`FAMILIES`.
         root: the part at the tree's root (default: the first part).
         noise: each observed pose's noise, in the part's own frame (default
@@ -316,7 +308,7 @@ def estimate_articulation(
             or a mapping part → its times (checked: the same for every part).
         prune: skip the full fitting of pairs that never move (fixed) and of pairs whose
             motion is two other pairs' motions at different times (see
-            :mod:`kineverse.estimation._pairs`); needs the observations in time order.
+            :mod:`kineverse.estimation._pairs`).
         progress: show a progress bar over the pairs (tqdm, extra ``progress``).
 
     Returns:

@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._ball import fit_spherical, rebase, spherical_poses
-from ._consensus import TRUNCATION, chi2, consensus, errors, values
+from ._consensus import TRUNCATION, consensus, errors, values
 from ._consensus import predict as _predict
+from ._noise import Noise, score
 from ._pairs import moving
 from ._path import KNOTS, fit_path, path_poses
 from ._refine import refine
@@ -23,10 +24,10 @@ __all__ = [
     "DOFS",
     "FAMILIES",
     "PARAMS",
+    "PRIOR",
     "TRUNCATION",
     "FamilyFit",
     "Noise",
-    "chi2",
     "errors",
     "excess",
     "fit_family",
@@ -42,21 +43,18 @@ PARAMS = {"fixed": 6, "prismatic": 8, "revolute": 10, "screw": 11, "planar": 8, 
           "path": 6 * KNOTS}  # fmt: skip
 DOFS = {"fixed": 0, "prismatic": 1, "revolute": 1, "screw": 1, "planar": 3, "spherical": 3,
         "path": 1}  # fmt: skip
+# −2 log of the prior odds of the families that contain a simpler one (the screw the
+# revolute joint at pitch 0, the planar one both 1-DoF joints, the spherical one the
+# revolute joints through its centre, the path every 1-DoF family): 1 : 100. BIC alone
+# picks a family with one unneeded parameter whenever it gains χ²₁ > log n: 8 % of the
+# time at n = 20, 1.4 % at n = 500 — once in a kitchen of 23 joints. At these odds the
+# extra parameter must gain 9.2 + log n (p < 0.1 %)
+PRIOR = {"fixed": 0.0, "prismatic": 0.0, "revolute": 0.0, "screw": 9.21, "planar": 9.21,
+         "spherical": 9.21, "path": 9.21}  # fmt: skip
 _SAMPLES = 30
 _SIGNIFICANT = 3.0  # σ an extending family's extra parameter must differ from the nested value
 _EXPLAINS_MORE = 0.2  # share of the observations
 _UNDETERMINED_DEG = 10.0  # an axis of this 1σ does not identify a joint (as in _estimate)
-
-
-@dataclass(frozen=True)
-class Noise:
-    """Standard deviations of an observed pose's noise per axis: ``position`` [m] along
-    each of x, y, z and ``rotation`` [rad] about each axis (a pose's error then has
-    RMS length √3 σ). For :func:`estimate_articulation` the noise of each part's
-    pose in its own frame; for :func:`fit_family` that of the relative poses."""
-
-    position: float = 0.005
-    rotation: float = float(np.radians(2.0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,11 +70,13 @@ class FamilyFit:
     :meth:`~kineverse.kinematics.PlanarJoint.plane_axes` gives for the normal; for
     spherical (n, 3) rotation vectors about the centre, see :mod:`._ball`),
     ``residuals`` ((n, 2): position [m], rotation [rad] error per observation),
-    ``inliers``, ``cost`` (−2 log-likelihood up to a constant, outliers truncated at
-    χ²₆(0.999); for a moving family each observation that the rest pose q = 0 does not
-    explain pays log n for each of its joint values), ``bic`` (cost + the family's
-    parameter count · log n) and ``std`` (1σ of ``axis_deg``, ``origin_m``, ``pitch``:
-    the Gauss–Newton covariance on the inliers scaled by their residual variance).
+    ``inliers``, ``costs`` (each observation's share of ``cost``), ``cost`` (−2
+    log-likelihood up to a constant, outliers truncated at χ²₆(0.999); for a moving
+    family each observation that the rest pose q = 0 does not explain pays log n for
+    each of its joint values), ``bic`` (cost + the family's parameter count · log n +
+    −2 log of its prior odds, :data:`PRIOR`) and ``std`` (1σ of ``axis_deg``,
+    ``origin_m``, ``pitch``: the Gauss–Newton covariance on the inliers scaled by their
+    residual variance).
 
     The ``path`` family has ``controls`` (the B-spline's, in ``offset``'s frame, see
     :mod:`kineverse.estimation._path`) and ``values`` s ∈ [0, 1] along the path; its
@@ -95,6 +95,7 @@ class FamilyFit:
     origin: np.ndarray | None = None
     pitch: float = 0.0
     std: dict[str, float] = field(default_factory=dict)
+    costs: np.ndarray | None = None
     controls: np.ndarray | None = None
     inverse: bool = False
 
@@ -150,24 +151,29 @@ def simplest(best: FamilyFit, fits: dict[str, FamilyFit]) -> FamilyFit:
     return best
 
 
-def excess(fit: FamilyFit, noise: Noise) -> float:
+def excess(fit: FamilyFit, rel: np.ndarray, noise: Noise) -> float:
     """How much more the inliers of ``fit`` cost than the noise explains: their χ² minus
     (6 − d) each, what a family that fits them exactly leaves. A structured residual (a
     revolute fitted to a crank-slider's piston seen from the crank) that a richer family
-    may explain; on a right fit it is 0 ± √(2 (6 − d) n)."""
-    s = chi2(fit.residuals[fit.inliers], noise)
+    may explain; on a right fit it is 0 ± √(2 (6 − d) n). ``rel``: the fit's
+    observations."""
+    s = score(fit.poses(), rel, noise)[fit.inliers]
     return max(0.0, float(s.sum() - (6 - DOFS[fit.family]) * len(s)))
 
 
+def _still_scores(poses: np.ndarray, obs: np.ndarray, noise: Noise) -> np.ndarray:
+    """(m, n): :func:`score` of every observation against each of the m fixed ``poses``
+    (one call for all of them)."""
+    m, n = len(poses), len(obs)
+    pred = np.repeat(poses, n, axis=0)
+    return score(pred, np.tile(obs, (m, 1, 1)), noise).reshape(m, n)
+
+
 def _fit_fixed(obs: np.ndarray, noise: Noise, rng: np.random.Generator) -> tuple:
-    best, best_cost = obs[0], np.inf
-    for i in rng.choice(len(obs), size=min(_SAMPLES, len(obs)), replace=False):
-        cost = np.minimum(
-            chi2(errors(obs[i : i + 1].repeat(len(obs), 0), obs), noise), TRUNCATION
-        ).sum()
-        if cost < best_cost:
-            best, best_cost = obs[i], cost
-    inl = chi2(errors(np.repeat(best[None], len(obs), 0), obs), noise) < TRUNCATION
+    picks = rng.choice(len(obs), size=min(_SAMPLES, len(obs)), replace=False)
+    costs = np.minimum(_still_scores(obs[picks], obs, noise), TRUNCATION).sum(axis=1)
+    best = obs[picks[int(np.argmin(costs))]]
+    inl = score(np.repeat(best[None], len(obs), 0), obs, noise) < TRUNCATION
     u, _, vt = np.linalg.svd(obs[inl, :3, :3].sum(axis=0))
     offset = np.eye(4)
     offset[:3, :3] = u @ np.diag([1, 1, np.linalg.det(u @ vt)]) @ vt
@@ -179,22 +185,29 @@ def _fit_moving(
     family: str, obs: np.ndarray, noise: Noise, rng: np.random.Generator, rest: np.ndarray
 ):
     """Sample consensus (guided to the observations away from ``rest``), then robust
-    least squares over the parameters and the inliers' joint values, repeated once if the
-    refined fit changes which observations are inliers; outliers' joint values are their
-    closed-form best for the final parameters."""
-    start = consensus(family, obs, noise, rng, np.flatnonzero(moving(obs, rest, noise)))
+    least squares over the parameters and the inliers' joint values, repeated while the
+    refined fit changes which observations are inliers (at most thrice); outliers' joint
+    values are their closed-form best for the final parameters.
+
+    A minimal sample's candidate is too rough for a pair's full covariance, whose error
+    along a long lever arm is small (2σ_p² against σ_r² |p|² across it): the consensus
+    and the first inliers use the pair's isotropic bound, the refined fits the full
+    covariance."""
+    loose = Noise(position=noise.position, rotation=noise.rotation)
+    moves = np.flatnonzero(moving(obs, rest, noise))
+    start = consensus(family, obs, loose, rng, moves, rest)
     if start is None:
         return None
     axis, origin, pitch, offset, q = start
-    inliers = chi2(errors(predict(family, *start), obs), noise) < TRUNCATION
-    for _ in range(2):
+    inliers = score(predict(family, *start), obs, loose) < TRUNCATION
+    for _ in range(3):
         if inliers.sum() < 3:
             return None
         fit = refine(family, obs[inliers], noise, axis, origin, pitch, offset, q[inliers])
         axis, origin, pitch, offset = fit.axis, fit.origin, fit.pitch, fit.offset
         q = values(family, axis, origin, pitch, offset, obs, noise)
         q[inliers] = fit.q
-        now = chi2(errors(predict(family, axis, origin, pitch, offset, q), obs), noise)
+        now = score(predict(family, axis, origin, pitch, offset, q), obs, noise)
         if ((now < TRUNCATION) == inliers).all():
             break
         inliers = now < TRUNCATION
@@ -252,8 +265,8 @@ def fit_family(
             return path_poses(offset, controls, q)
         return predict(family, axis, origin, pitch, offset, q)
 
-    err = errors(model(q), obs)
-    sq = chi2(err, noise)
+    pred = model(q)
+    err, sq = errors(pred, obs), score(pred, obs, noise)
     rho = np.minimum(sq, TRUNCATION)
     log_n = float(np.log(len(obs)))
     if family != "fixed":
@@ -262,19 +275,15 @@ def fit_family(
         # joint value (among the inliers' quantiles) that explains the most; it becomes
         # q = 0: F ← M(q_rest) F (the path keeps s, which is absolute)
         price = DOFS[family] * log_n
-        best = None
-        for q_rest in _rest_candidates(q[sq < TRUNCATION]):
-            pose = model(q_rest[None])[0]
-            at_rest = chi2(errors(np.repeat(pose[None], len(obs), 0), obs), noise)
-            total = np.minimum(np.minimum(at_rest, TRUNCATION), rho + price)
-            if best is None or total.sum() < best[0].sum():
-                best = (total, pose, q_rest)
-        assert best is not None
-        rho = best[0]
+        q_rests = _rest_candidates(q[sq < TRUNCATION])
+        poses = model(q_rests)
+        totals = np.minimum(np.minimum(_still_scores(poses, obs, noise), TRUNCATION), rho + price)
+        k_best = int(np.argmin(totals.sum(axis=1)))
+        rho = totals[k_best]
         if family == "spherical":  # rotation vectors do not subtract
-            offset, q = best[1], rebase(q, best[2])
+            offset, q = poses[k_best], rebase(q, q_rests[k_best])
         elif family != "path":
-            offset, q = best[1], q - best[2]
+            offset, q = poses[k_best], q - q_rests[k_best]
     cost = float(rho.sum())
     k = PARAMS[family]
     return FamilyFit(
@@ -284,10 +293,11 @@ def fit_family(
         residuals=err,
         inliers=sq < TRUNCATION,
         cost=cost,
-        bic=cost + k * log_n,
+        bic=cost + k * log_n + PRIOR[family],
         axis=axis,
         origin=origin,
         pitch=float(pitch),
         std=std,
+        costs=rho,
         controls=controls,
     )

@@ -2,17 +2,19 @@
 
 Each pair's motion is summarised by *when* it moves: the observations whose relative
 pose differs significantly from the pair's rest pose (the fixed fit). Time steps where
-either part's pose leaves the path between its neighbours in time are outliers and take their
-neighbours' verdict, and the series is median-filtered over nine time steps, so that
-outliers do not count as motion. Then
+either part's pose leaves the path between its neighbours in time are outliers and take
+their neighbours' verdict, and the series is median-filtered over nine time steps, so
+that outliers do not count as motion. Then
 
-* a pair that never moves is fixed (only the fixed family is fitted);
-* a pair (a, b) that moves when a–c or c–b moves, and only then (each run of motion of
-  one overlaps the other's), for some third part c, while a–c and c–b move at different
-  times (overlap ≤ 10 %), is a *compound* of those two motions. In the
-  spanning tree its edge is never needed: it closes the cycle a–c–b and explains more
-  motion than either of the other two, so its BIC per observation is the largest. It is
-  reported as not identifiable with that reason instead of being fitted.
+* a pair that is not away from its rest pose in two steps out of three anywhere (three
+  steps at least) is fixed (only the fixed family is fitted);
+* a pair (a, b) that moves when a–c or c–b moves, and only then (the runs of motion of
+  one that overlap the other's hold 80 % of its moving steps), for some third part c,
+  while a–c and c–b move at different times (overlap ≤ 10 %), is a *compound* of those
+  two motions. In the spanning tree its edge is never needed: it closes the cycle
+  a–c–b and explains more motion than either of the other two, so its BIC per
+  observation is the largest. It is reported as not identifiable with that reason
+  instead of being fitted.
 
 Both tests look only at the time series, so they cost one fixed fit per pair.
 """
@@ -24,26 +26,32 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ._consensus import TRUNCATION, chi2, errors
+from ._consensus import TRUNCATION
+from ._noise import score
 
 __all__ = ["compound_pairs", "moving", "wild_steps"]
 
 _WINDOW = 9  # at 10 % outliers per part (19 % per pair) five of nine are rarely wild
+_COVER = 0.8  # share of a pair's motion that another pair's must overlap
 
 
 def moving(
-    rel: np.ndarray, rest: np.ndarray, noise, ignore: np.ndarray | None = None
+    rel: np.ndarray,
+    rest: np.ndarray,
+    noise,
+    ignore: np.ndarray | None = None,
+    window: int = _WINDOW,
 ) -> np.ndarray:
     """(n,) bool: where the (n, 4, 4) relative poses ``rel`` move away from ``rest``
-    beyond the noise, median-filtered over :data:`_WINDOW` time steps (the ends padded by
-    reflection: repeating an end would make one outlier there a run of motion); steps in
+    beyond the noise, median-filtered over ``window`` (odd) time steps (the ends padded
+    by reflection: repeating an end would make one outlier there a run of motion); steps in
     ``ignore`` (outliers) take their neighbours' verdict."""
-    far = chi2(errors(np.repeat(rest[None], len(rel), 0), rel), noise) > TRUNCATION
+    far = score(np.repeat(rest[None], len(rel), 0), rel, noise) > TRUNCATION
     values = far.astype(float)
     if ignore is not None and ignore.any() and not ignore.all():
         values[ignore] = np.nan
-    pad = _WINDOW // 2
-    windows = np.lib.stride_tricks.sliding_window_view(np.pad(values, pad, mode="reflect"), _WINDOW)
+    pad = window // 2
+    windows = np.lib.stride_tricks.sliding_window_view(np.pad(values, pad, mode="reflect"), window)
     if not np.isnan(values).any():
         return np.median(windows, axis=1) > 0.5
     with warnings.catch_warnings():
@@ -56,7 +64,9 @@ def wild_steps(poses: np.ndarray, noise) -> np.ndarray:
     path between their neighbours: for k = 1 and 2 steps on each side, the detour
     d(t−k, t) + d(t, t+k) − d(t−k, t+k) exceeds twice the outlier distance (d: the
     noise-normalised distance √χ²). Smooth motion makes no detour, a turn-around a
-    small one, an outlier one of twice its jump."""
+    small one, an outlier one of twice its jump. The first and last two steps have
+    neighbours on one side only: there, the step is farther from the nearer of the next
+    two inward than those two are from each other, by more than the outlier distance."""
     n = len(poses)
     wild = np.zeros(n, dtype=bool)
     if n < 5:
@@ -64,7 +74,7 @@ def wild_steps(poses: np.ndarray, noise) -> np.ndarray:
     twice = type(noise)(position=noise.position * np.sqrt(2), rotation=noise.rotation * np.sqrt(2))
 
     def dist(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return np.sqrt(chi2(errors(x, y), twice))
+        return np.sqrt(score(x, y, twice))
 
     limit = 2 * np.sqrt(TRUNCATION)
     both = np.ones(n - 4, dtype=bool)
@@ -73,6 +83,11 @@ def wild_steps(poses: np.ndarray, noise) -> np.ndarray:
         before, after = poses[2 - k : n - 2 - k], poses[2 + k : n - 2 + k]
         both &= dist(before, mid) + dist(mid, after) - dist(before, after) > limit
     wild[2:-2] = both
+    ends = np.array([0, 1, n - 2, n - 1])
+    step = np.array([1, 1, -1, -1])
+    t, near, far = poses[ends], poses[ends + step], poses[ends + 2 * step]
+    jump = np.minimum(dist(t, near), dist(t, far)) - dist(near, far)
+    wild[ends] = jump > limit / 2
     return wild
 
 
@@ -108,13 +123,14 @@ def compound_pairs(
 
 
 def _touches(x: np.ndarray, y: np.ndarray) -> bool:
-    """Every run of True in ``x`` overlaps ``y`` (within two steps): the same motions,
-    whatever the noise threshold trims off their ends. Single steps are not runs (what the
-    median filter leaves of an outlier next to a series' end or another outlier)."""
+    """The runs of True in ``x`` that overlap ``y`` (within two steps) hold at least
+    :data:`_COVER` of x's True steps: the same motions, whatever the noise threshold
+    trims off their ends, and whatever short run an undetected outlier adds."""
     grown = y.copy()
     for shift in (1, 2):
         grown[shift:] |= y[:-shift]
         grown[:-shift] |= y[shift:]
     edges = np.flatnonzero(np.diff(np.r_[0, x.astype(np.int8), 0]))
     runs = zip(edges[::2], edges[1::2], strict=True)
-    return all(grown[start:end].any() for start, end in runs if end - start > 1)
+    covered = sum(end - start for start, end in runs if grown[start:end].any())
+    return covered >= _COVER * x.sum()

@@ -23,7 +23,8 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from .. import math as km
 from ._consensus import TRUNCATION
-from ._refine import covariance, solve, whitening
+from ._noise import whitening
+from ._refine import covariance, solve
 from ._se3 import rotation_vectors as _log
 from ._se3 import rotvec_matrix
 from ._symbolic import observation_rows

@@ -20,10 +20,11 @@ from typing import Any
 import numpy as np
 
 from ._consensus import TRUNCATION
+from ._noise import whitening
 from ._se3 import basis, reference, rotvec_matrix
 from ._symbolic import DOFS, PARAMS, constants, observation_rows, residual_function
 
-__all__ = ["Refined", "covariance", "refine", "solve", "whitening"]
+__all__ = ["Refined", "covariance", "refine", "solve"]
 
 _C2 = 16.0  # Cauchy scale c² of an observation's squared normalised error (6 dof: mean 6)
 
@@ -91,35 +92,6 @@ class _Problem:
         offset[:3, 3] += dx[k : k + 3]
         offset[:3, :3] = offset[:3, :3] @ rotvec_matrix(dx[k + 3 : k + 6])
         return new_axis, origin, pitch, offset
-
-
-def whitening(obs: np.ndarray, noise: Any) -> Any:
-    """A function (r, J) → (W r, W J) normalising residuals by their noise.
-
-    For the relative poses T = T_a⁻¹ T_b of two parts each observed with per-axis noise
-    (σ_p, σ_r) in its own frame (``noise.each``, see :func:`~._estimate.pair_noise`),
-    the residual (dp, dr) of observation i has the covariance
-    Σ = [[2σ_p² I + σ_r² [p]×[p]×ᵀ, −σ_r² [p]× R], [·ᵀ, 2σ_r² I]] (p, R: T's translation
-    and rotation): a's rotation noise moves b by the lever arm p and shows in dr too.
-    W = chol(Σ)⁻¹. Without ``each``, W = diag(1/σ_p, 1/σ_r) of the given noise."""
-    each = getattr(noise, "each", None)
-    if each is None:
-        p, r = 1.0 / noise.position, 1.0 / noise.rotation
-        scale = np.array([p, p, p, r, r, r])
-        return lambda res, jac: (res * scale, jac * scale[:, None])
-    n = len(obs)
-    t, rot = obs[:, :3, 3], obs[:, :3, :3]
-    skew = np.zeros((n, 3, 3))
-    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -t[:, 2], t[:, 1], -t[:, 0]
-    skew -= skew.transpose(0, 2, 1)
-    sp2, sr2 = each.position**2, each.rotation**2
-    cov = np.zeros((n, 6, 6))
-    cov[:, :3, :3] = 2 * sp2 * np.eye(3) + sr2 * skew @ skew.transpose(0, 2, 1)
-    cov[:, :3, 3:] = -sr2 * skew @ rot
-    cov[:, 3:, :3] = cov[:, :3, 3:].transpose(0, 2, 1)
-    cov[:, 3:, 3:] = 2 * sr2 * np.eye(3)
-    w = np.linalg.inv(np.linalg.cholesky(cov))
-    return lambda res, jac: ((w @ res[:, :, None])[:, :, 0], w @ jac)
 
 
 def _blocks(r: np.ndarray, jac: np.ndarray, w: np.ndarray, k: int):
