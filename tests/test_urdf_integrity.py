@@ -279,10 +279,16 @@ def test_every_urdf_of_example_robot_data_still_loads():
 
     files = sorted(ERD.rglob("*.urdf"))
     assert len(files) > 50
+    empty = [p for p in files if b"<link" not in p.read_bytes()]  # ur3.urdf: a stub
+    assert [p.name for p in empty] == ["ur3.urdf"]
     for path in files:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            load_urdf(Model(), path, prefix="r")
+            if path in empty:  # no links: an error, as check_urdf says
+                with pytest.raises(UrdfError, match="defines no links"):
+                    load_urdf(Model(), path, prefix="r")
+            else:
+                load_urdf(Model(), path, prefix="r")
 
 
 def test_the_urdf_benchmark_runs_on_small_settings():

@@ -69,7 +69,9 @@ def add_package_option(p: argparse.ArgumentParser) -> None:
 
 def cli_message(text: str) -> str:
     """A loader's message in command-line terms (``--package``, not ``packages=``)."""
-    return text.replace("pass packages={name: dir}", "pass --package NAME=DIR")
+    return text.replace("pass packages={name: dir}", "pass --package NAME=DIR").replace(
+        "pass prefix=", "pass --prefix NAME"
+    )
 
 
 def load_urdf_file(model: Model, file: str, **kwargs: Any) -> Path:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import GeometryError, KineverseError, UrdfError
+from ..errors import GeometryError, HistoryError, KineverseError, UrdfError
 from ..model import Append, Change, Create, Model, Path, escape_part
 from ..model._codec import gc_paused
 from ._connect import Connect
@@ -320,6 +320,12 @@ def parse_urdf(
         if lname in links:
             raise UrdfError(f"{where}: duplicate link name", element=where)
         links[lname] = reader.link(el, where, copy_visuals_to_collisions)
+    if not links:  # check_urdf refuses it too
+        raise UrdfError(
+            f"robot {name!r} defines no links (a xacro file may define only macros: load the "
+            "file that calls them)",
+            element="robot",
+        )
     specs: dict[str, _JointSpec] = {}
     parent_of: dict[str, str] = {}
     for el in root.findall("joint"):
@@ -499,15 +505,20 @@ def load_urdf(
     """
     text, file_dir = read_urdf_text(source, xacro_args)
     with gc_paused():  # thousands of small acyclic objects: collections would cost ~20%
-        robot = parse_urdf(
-            text,
-            base_dir=file_dir if file_dir is not None else base_dir,
-            packages=packages,
-            copy_visuals_to_collisions=copy_visuals_to_collisions,
-            strict_meshes=strict_meshes,
-            confine_meshes=confine_meshes,
-            missing_meshes=missing_meshes,
-        )
+        try:
+            robot = parse_urdf(
+                text,
+                base_dir=file_dir if file_dir is not None else base_dir,
+                packages=packages,
+                copy_visuals_to_collisions=copy_visuals_to_collisions,
+                strict_meshes=strict_meshes,
+                confine_meshes=confine_meshes,
+                missing_meshes=missing_meshes,
+            )
+        except UrdfError as exc:  # name the file (a string source has none)
+            if file_dir is None or str(source) in str(exc):
+                raise
+            raise UrdfError(f"{source}: {exc}", element=exc.element) from exc
         try:
             path = Path(prefix) if prefix is not None else Path(escape_part(robot.name))
         except KineverseError as exc:
@@ -515,5 +526,16 @@ def load_urdf(
                 f"robot name {robot.name!r} is not a valid model path; pass prefix=",
                 element="robot",
             ) from exc
-        model.change(urdf_operations(robot, path))
+        try:
+            model.change(urdf_operations(robot, path))
+        except HistoryError as exc:
+            if "duplicate tag" not in str(exc):
+                raise
+            raise HistoryError(
+                f"{exc}: the model has {path} already (loaded twice?); pass prefix= to load "
+                "another copy under another name",
+                tag=exc.tag,
+                path=exc.path,
+                cause=exc,
+            ) from exc
     return path

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any
 
@@ -344,6 +345,12 @@ def save_sequence(
 
 
 def _check_header(doc: Any, fmt: str) -> None:
+    if isinstance(doc, (str, bytes, os.PathLike)):  # a file name or its text, not the document
+        raise SerializationError(
+            f"not a {fmt!r} document but {type(doc).__name__} {str(doc)[:60]!r}: load takes the "
+            "parsed document; for a file: Model.load(read_json(Path(file).read_bytes())) "
+            "(read_json from kineverse.model)"
+        )
     if not isinstance(doc, Mapping) or doc.get("format") != fmt:
         raise SerializationError(f"not a {fmt!r} document")
     if doc.get("version") != _VERSION:
