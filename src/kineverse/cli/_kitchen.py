@@ -52,8 +52,20 @@ def _unknown(args: argparse.Namespace) -> Any:
         pose = ()
     if args.unknown_pose and len(pose) != 3:
         raise KineverseError(f"--unknown-pose {args.unknown_pose!r} is not X,Y,YAW")
-    return unknown_object(args.unknown_object, pose=pose or DEFAULT_POSE,  # type: ignore[arg-type]
+    file = unknown_file(args.unknown_object)
+    return unknown_object(file, pose=pose or DEFAULT_POSE,  # type: ignore[arg-type]
                           at=args.unknown_open_at)  # fmt: skip
+
+
+def unknown_file(name: str) -> str:
+    """The URDF of --unknown-object: a file, or a shipped model's name (``cabinet``)."""
+    from pathlib import Path as FilePath
+
+    if FilePath(name).is_file() or "/" in name or "\\" in name or name.endswith(".urdf"):
+        return name  # a path (a missing one fails when read, naming it)
+    from .. import assets
+
+    return str(assets.urdf(name))  # unknown names: the error lists the shipped models
 
 
 def _joint(name: str) -> str:
@@ -127,12 +139,12 @@ def add_demo(demos: Any) -> None:
                    help="SIGKILL server|tracker|tidy at sim time T, restart 2 s later")  # fmt: skip
     p.add_argument("--record-interval", type=float, default=0.5,
                    help="sim s between rendered frames; 0: none (default: 0.5)")  # fmt: skip
-    p.add_argument("--unknown-object", default=None, metavar="URDF",
+    p.add_argument("--unknown-object", default=None, metavar="URDF|NAME",
                    help="an object the robot has no model of, in the simulator only: its "
                    "first prismatic (else revolute) joint is opened to 70 %% at "
                    "--unknown-open-at, `kineverse learn` estimates its articulation from "
-                   "the observations and uploads it, the behaviour closes it (e.g. "
-                   "src/kineverse/assets/kineverse/urdf/cabinet.urdf; allow --duration 90: the "
+                   "the observations and uploads it, the behaviour closes it: a URDF file or "
+                   "a shipped model's name (e.g. cabinet; allow --duration 90: the "
                    "push starts when the gaze sweep brings it into view again, ~18 s)")  # fmt: skip
     p.add_argument("--unknown-pose", default=None, metavar="X,Y,YAW",
                    help="where it stands [m, rad] (default: 1.65,2.95,3.1416, beside the "

@@ -1,6 +1,6 @@
 """The simulation layer: a MuJoCo physics simulation of the models (robot velocity-controlled,
 objects pushed for real), publishing joint states and noisy pose observations. Needs
-``pip install 'kineverse[sim]'``. See docs/sim.md."""
+``pip install 'kineverse-framework[sim]'``. See docs/sim.md."""
 
 import os as _os
 

@@ -1,6 +1,7 @@
 """The web viewer (interop/tools layer): a viser server in the browser showing a model's
 bodies, their collision shapes and frames, one slider per free DoF; live worlds through
-the network layer; replays of MCAP recordings. Needs ``pip install 'kineverse[viewer]'``."""
+the network layer; replays of MCAP recordings. Needs
+``pip install 'kineverse-framework[viewer]'``."""
 
 from ._assets import AssetCache as AssetCache
 from ._live import LiveViewer as LiveViewer

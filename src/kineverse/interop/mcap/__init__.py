@@ -2,7 +2,7 @@
 (std_msgs/String, a URDF), ``/tf_static`` and ``/tf`` (tf2_msgs/TFMessage) and
 ``/joint_states`` (sensor_msgs/JointState), CDR-encoded with rosbags' message
 definitions and written with the ``mcap`` library — files Foxglove opens and
-``ros2 bag play`` replays. Needs ``pip install 'kineverse[record]'``."""
+``ros2 bag play`` replays. Needs ``pip install 'kineverse-framework[record]'``."""
 
 from ._live import WorldRecorder as WorldRecorder
 from ._reader import Recording as Recording
