@@ -60,3 +60,13 @@ def test_model_load_of_a_file_name_says_to_parse_it_first(tmp_path):
     with pytest.raises(SerializationError, match=r"read_json\(Path\(file\)"):
         Model.load(str(saved))
     assert Model.load(read_json(saved.read_bytes())).has("ur5")  # the way it names
+
+
+def test_the_command_line_names_a_malformed_file_once(tmp_path, capsys):
+    from kineverse.cli import main
+
+    bad = tmp_path / "broken.urdf"
+    bad.write_text('{"format": "x"}')
+    assert main(["inspect", str(bad)]) != 0
+    err = capsys.readouterr().err
+    assert err.count(str(bad)) == 1 and "not well-formed XML" in err

@@ -87,7 +87,8 @@ def load_urdf_file(model: Model, file: str, **kwargs: Any) -> Path:
             head = FilePath(file).read_bytes()[:200]
         except OSError:
             head = b""
-        raise KineverseError(f"{file} is not a URDF: {exc}{kind_hint(head)}") from None
+        reason = str(exc).removeprefix(f"{file}: ")  # the loader names the file too
+        raise KineverseError(f"{file} is not a URDF: {reason}{kind_hint(head)}") from None
 
 
 def kind_hint(head: bytes) -> str:
