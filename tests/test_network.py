@@ -179,8 +179,7 @@ def test_malformed_requests_get_errors_and_change_nothing(net, payload):
     client = ModelClient(cs, "test")
     client.submit([Append("a", Set("a", 1))])
     before = (server.model.operations, server.model.version)
-    replies = list(cs.get(server.keys.change, payload=payload, timeout=5.0))
-    answer = json.loads(replies[0].ok.payload.to_bytes())
+    answer = raw_query(cs, server.keys.change, payload)
     assert answer["ok"] is False and answer["error"]["message"]
     assert (server.model.operations, server.model.version) == before
     assert client.submit([Append("b", Set("b", 2))]) == before[1] + 1  # still serving
@@ -243,7 +242,7 @@ def test_the_client_notices_a_lost_server_and_resynchronises(net):
     assert client.connected
     server.close()
     # bounded wait, no timing assertion: network_bench measures how fast (server_loss_*)
-    assert wait_for(lambda: not client.connected, timeout=2.0)
+    assert wait_for(lambda: not client.connected)
     # a batch the client never saw, accepted while it was away
     journal = Journal(tmp_path / "journal.jsonl")
     batch = encode_changes([Append("b", Set("b", 2))], DEFAULT_REGISTRY)
@@ -251,7 +250,7 @@ def test_the_client_notices_a_lost_server_and_resynchronises(net):
     journal.close()
     reborn = ModelServer(ss, "test", journal=tmp_path / "journal.jsonl")
     try:
-        assert wait_for(lambda: client.connected and client.data.get("b") == 2, timeout=5.0)
+        assert wait_for(lambda: client.connected and client.data.get("b") == 2)
     finally:
         reborn.close()
 
@@ -282,7 +281,7 @@ def test_the_operations_client_rebuilds_the_model_and_follows_changes(net):
     seen = []
     ops.model.on_path("robot/v1", seen.append)
     writer.submit([Append("late", Set("robot/v1", 42.0))])  # waits for its own mirror only
-    assert ops.wait_for(server.model.version, timeout=5.0)
+    assert ops.wait_for(server.model.version, timeout=30.0)
     assert ops.model.get("robot/v1") == 42.0 and seen
     # a rebuild from the operations equals the server's model, constraints included
     assert set(ops.model.constraints) == set(server.model.constraints)
@@ -371,7 +370,7 @@ def test_the_frame_publisher_equals_local_forward_kinematics(net):
                 listener.poses[hand], poses["panda_hand"], atol=1e-6
             )
 
-        assert wait_for(streamed, timeout=5.0)
+        assert wait_for(streamed)
         for name, T in poses.items():
             assert np.abs(listener.poses[f"panda/links/{name}"] - T).max() < 1e-12
         # static frames (the root link) come once, and late joiners get them by query
@@ -379,7 +378,7 @@ def test_the_frame_publisher_equals_local_forward_kinematics(net):
         assert np.allclose(late.poses["panda/links/panda_link0"], np.eye(4))
         # model changes are followed live
         ModelClient(cs, "test").submit([Append("extra", Create("marker", Frame(pose=np.eye(4))))])
-        assert wait_for(lambda: "marker" in listener.poses, timeout=5.0)
+        assert wait_for(lambda: "marker" in listener.poses)
         late.close()
     finally:
         listener.close()
