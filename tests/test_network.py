@@ -1,5 +1,6 @@
 """The model server and client over real Zenoh sessions on loopback (no multicast)."""
 
+import contextlib
 import json
 import threading
 import time
@@ -58,6 +59,25 @@ def connected(a, b, timeout=30.0):
         ),
         timeout,
     )
+
+
+@contextlib.contextmanager
+def serving(world, changes):
+    """A server of ``world`` and a client that submitted ``changes``, in two sessions that
+    see each other: ``(server, client_session, client)``; all closed afterwards."""
+    server_session, endpoint = listening_session()
+    client_session = open_session(connect=[endpoint])
+    assert connected(server_session, client_session)
+    server = ModelServer(server_session, world)
+    client = ModelClient(client_session, world)
+    try:
+        client.submit(changes)
+        yield server, client_session, client
+    finally:
+        client.close()
+        server.close()
+        client_session.close()
+        server_session.close()
 
 
 @pytest.fixture

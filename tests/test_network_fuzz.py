@@ -28,8 +28,8 @@ from kineverse.model import (
     Set,
     SetConstraint,
 )
-from kineverse.network import ModelClient, ModelServer, encode_changes, open_session
-from test_network import connected, free_endpoint, raw_query
+from kineverse.network import encode_changes
+from test_network import raw_query, serving
 
 _watch = watch  # the shared audit hook's record (tests/audit.py)
 
@@ -49,25 +49,15 @@ COUNTS: dict[str, dict[str, int]] = {}
 
 @pytest.fixture(scope="module")
 def world():
-    endpoint = free_endpoint()
-    ss, cs = open_session(listen=[endpoint]), open_session(connect=[endpoint])
-    assert connected(ss, cs)
-    server = ModelServer(ss, "fuzz")
-    client = ModelClient(cs, "fuzz")
     q = km.Position("robot/q")
-    client.submit(
-        [
-            Append("base", Set("robot", {"q": 0.5, "name": "r", "list": [1, 2, 3]})),
-            Append("limit", SetConstraint("robot/limit", -1.0, 1.0, q)),
-            Append("pose", Set("robot/pose", km.sin(q) * 2.0)),
-            Append("sum", Apply("robot/sum", "add", (Path("robot/q"), 1.0))),
-        ]
-    )
-    yield server, cs, client
-    client.close()
-    server.close()
-    cs.close()
-    ss.close()
+    changes = [
+        Append("base", Set("robot", {"q": 0.5, "name": "r", "list": [1, 2, 3]})),
+        Append("limit", SetConstraint("robot/limit", -1.0, 1.0, q)),
+        Append("pose", Set("robot/pose", km.sin(q) * 2.0)),
+        Append("sum", Apply("robot/sum", "add", (Path("robot/q"), 1.0))),
+    ]
+    with serving("fuzz", changes) as served:
+        yield served
     if COUNTS:
         print("\nfuzz counts:", json.dumps(COUNTS))
 

@@ -17,7 +17,7 @@ from kineverse.cli import main
 from kineverse.model import Append, Set
 from kineverse.network import FrameListener, ModelClient, OperationsClient, open_session
 from robots import URDFS
-from test_network import connected, free_endpoint, wait_for
+from test_network import free_endpoint, serving, wait_for
 
 
 def serve(endpoint: str, world: str, journal=None) -> subprocess.Popen:
@@ -174,19 +174,8 @@ requests = st.one_of(
 
 @pytest.fixture(scope="module")
 def live_server():
-    from kineverse.network import ModelServer
-
-    endpoint = free_endpoint()
-    ss, cs = open_session(listen=[endpoint]), open_session(connect=[endpoint])
-    assert connected(ss, cs)
-    server = ModelServer(ss, "fuzz")
-    client = ModelClient(cs, "fuzz")
-    client.submit([Append("base", Set("a", {"b": 1}))])
-    yield server, cs, client
-    client.close()
-    server.close()
-    cs.close()
-    ss.close()
+    with serving("fuzz", [Append("base", Set("a", {"b": 1}))]) as served:
+        yield served
 
 
 @settings(
