@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -17,13 +16,7 @@ from typing import Any
 
 from ..errors import KineverseError
 
-__all__ = ["Fault", "Processes", "Recording", "free_endpoint", "parse_fault"]
-
-
-def free_endpoint() -> str:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+__all__ = ["Fault", "Processes", "Recording", "parse_fault"]
 
 
 @dataclass(frozen=True)

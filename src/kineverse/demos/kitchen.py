@@ -15,9 +15,10 @@ from typing import Any
 
 from ..apps import KITCHEN, robot_setup, upload_changes
 from ..errors import KineverseError
+from ..network import free_endpoint
 from ..sim import Opening
 from ._kitchen_report import animate, metrics, plot, save_series
-from ._kitchen_run import Fault, Processes, Recording, free_endpoint
+from ._kitchen_run import Fault, Processes, Recording
 from ._kitchen_unknown import UnknownObject, plot_unknown
 
 __all__ = ["DEFAULT_OPENINGS", "main", "run"]
