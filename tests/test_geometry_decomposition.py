@@ -1,5 +1,6 @@
-"""Convex decomposition (CoACD) as a mesh mode: hollows stay free, cached on disk by
-content hash, accuracy measured against the exact BVH, "auto" choosing per mesh, typed
+"""Convex decomposition as a mesh mode: welded pieces (convex ones exact, closed
+non-convex ones through CoACD, open ones as triangles), hollows stay free, cached on disk
+by content hash, accuracy measured against the exact BVH, "auto" choosing per mesh, typed
 errors for degenerate meshes."""
 
 import numpy as np
@@ -14,6 +15,28 @@ from robots import DATA
 
 HANDLE = DATA / "iai_kitchen/meshes/handles/Handle60.obj"
 x = km.Position("probe/x")
+
+
+def u_solid(path, size=0.06):
+    """A closed U-shaped prism (bar on two posts, one non-convex piece: CoACD's work) as
+    an OBJ file."""
+    outline = np.array([(0, 0), (3, 0), (3, 2), (2, 2), (2, 1), (1, 1), (1, 2), (0, 2)]) / 3
+    cap = [(0, 1, 4), (0, 4, 5), (1, 2, 3), (1, 3, 4), (0, 5, 6), (0, 6, 7)]
+    n = len(outline)
+    vertices = [(u * size, y, w * size) for y in (0.0, 0.02) for u, w in outline]
+    faces = [(a, b, c) for a, b, c in cap] + [(a + n, c + n, b + n) for a, b, c in cap]
+    for k in range(n):
+        j = (k + 1) % n
+        faces += [(k, k + n, j + n), (k, j + n, j)]
+    v = np.array(vertices)
+    volume = sum(np.dot(v[a], np.cross(v[b], v[c])) for a, b, c in faces)
+    if volume < 0:
+        faces = [(a, c, b) for a, b, c in faces]
+    lines = [f"v {a} {b} {c}" for a, b, c in vertices] + [
+        f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces
+    ]
+    path.write_text("\n".join(lines) + "\n")
+    return path
 
 
 def probe_scene(mesh_file, mode):
@@ -43,7 +66,7 @@ def test_a_finger_behind_a_decomposed_handle_bar_keeps_its_true_gap(tmp_cache):
 
 
 def test_the_decomposition_is_cached_on_disk_by_content(tmp_path, tmp_cache, monkeypatch):
-    box = HANDLE
+    box = u_solid(tmp_path / "u.obj")
     first = MeshCache().decomposition(Mesh(str(box)))
     files = list((tmp_cache / "coacd").glob("*.npz"))
     assert len(files) == 1
@@ -157,10 +180,10 @@ def test_a_rebuilt_body_does_not_reuse_the_old_geometrys_results():
     assert scene.pairs_within(2.0)[0].distance == pytest.approx(0.6)
 
 
-def test_a_decomposition_taking_too_long_is_stopped_cached_and_auto_falls_back(tmp_cache):
+def test_a_decomposition_taking_too_long_is_stopped_cached_and_auto_falls_back(tmp_path, tmp_cache):
     import time
 
-    handle = Mesh(str(HANDLE))
+    handle = Mesh(str(u_solid(tmp_path / "u.obj")))
     with pytest.raises(GeometryError, match=r"took longer than 0\.05 s"):
         MeshCache(timeout=0.05).decomposition(handle)
     start = time.perf_counter()
@@ -170,3 +193,38 @@ def test_a_decomposition_taking_too_long_is_stopped_cached_and_auto_falls_back(t
     assert MeshCache(timeout=0.05).chosen_mode(handle, "auto") == "bvh"
     assert len(MeshCache(timeout=None).decomposition(handle).parts) >= 2  # more time: done
     assert MeshCache(timeout=0.05).chosen_mode(handle, "auto") == "decomposition"
+
+
+def test_welded_pieces_convex_exact_non_convex_through_coacd_open_as_triangles(tmp_path, tmp_cache):
+    """A triangle soup of a box (every face its own vertices) welds into one exact part;
+    a closed U goes to CoACD; an open surface stays triangles; both in one mesh."""
+    box = [(x_, y_, z_) for x_ in (0, 0.1) for y_ in (0, 0.1) for z_ in (0, 0.1)]
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    soup, lines = 0, []
+    for a, b, c, d in quads:
+        for tri in ((a, b, c), (a, c, d)):
+            lines += [f"v {' '.join(map(str, box[i]))}" for i in tri]
+            lines.append(f"f {soup + 1} {soup + 2} {soup + 3}")
+            soup += 3
+    path = tmp_path / "soup.obj"
+    path.write_text("\n".join(lines) + "\n")
+    found = MeshCache().decomposition(Mesh(str(path)))
+    assert len(found.parts) == 1 and len(found.surface[1]) == 0
+    assert found.error_percentiles()["max"] < 1e-3  # mm: exact up to coal's tolerance
+    u = u_solid(tmp_path / "u.obj").read_text()
+    lid = "v 0.5 0 0\nv 0.6 0 0\nv 0.5 0.1 0\nf 17 18 19\n"  # an open triangle
+    both = tmp_path / "both.obj"
+    both.write_text(u + lid)
+    found = MeshCache().decomposition(Mesh(str(both)))
+    assert len(found.parts) >= 2 and len(found.surface[1]) == 1
+    assert found.error_percentiles()["p99"] < 2.0
+    _, scene = probe_scene(both, "decomposition")
+    assert len(scene.objects("world/box")) == len(found.parts) + 1  # parts and the BVH
+
+
+def test_the_iai_kitchen_oven_body_decomposes_exactly_in_seconds(tmp_cache):
+    """The oven body (CoACD ran out of time on its unwelded triangles) is seven boxes."""
+    oven = Mesh(str(DATA / "iai_kitchen/meshes/oven/OvenMain.obj"))
+    found = MeshCache(timeout=30).decomposition(oven)
+    assert len(found.parts) == 7
+    assert found.error_percentiles()["p99"] < 0.01

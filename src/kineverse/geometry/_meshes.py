@@ -100,7 +100,9 @@ class MeshCache:
     def _mesh(self, mesh: Mesh, mode: MeshMode) -> list[Any]:
         mode = self.chosen_mode(mesh, mode)
         if mode == "decomposition":
-            return [hull_of(part) for part in self.decomposition(mesh).parts]
+            found = self.decomposition(mesh)
+            surface = [bvh_of(*found.surface)] if len(found.surface[1]) else []
+            return [hull_of(part) for part in found.parts] + surface
         vertices, faces = self._vertices(mesh)
         if mode == "bvh":
             return [bvh_of(vertices, faces)]
