@@ -40,10 +40,13 @@ def test_rows_have_a_fixed_shape_and_inactive_rows_when_nothing_is_near(world):
     scene.update(state)
     values = rows.parameter_values(state, 0.05).reshape(5, -1)
     active = values[:, -1] > -1e8
-    assert active.sum() == len(rows.pairs) == 5  # the nearest five of more
-    for cp, row in zip(rows.pairs, values, strict=False):
-        assert cp.distance < rows.query_distance
-        assert row[-1] == pytest.approx(min(0.5 * (0.02 - cp.distance) / 0.05, rows.max_speed))
+    assert active.sum() == len(rows.pairs) == 5  # the nearest five rows, of more pairs
+    assert all(cp.distance < rows.query_distance for cp in rows.pairs)
+    nearest = rows.pairs[0].distance  # row 0: its witness points
+    assert values[0, -1] == pytest.approx(min(0.5 * (0.02 - nearest) / 0.05, rows.max_speed))
+    # the rows are the nearest candidates (witness points, the robot's vertices near the
+    # witness plane): farther ones demand less
+    assert (np.diff(values[:, -1]) <= 1e-12).all()
     inactive = CollisionAvoidance(scene, controlled, "pr2/links", against="kitchen", max_rows=5)
     values = inactive.parameter_values(state, 0.05).reshape(5, -1)  # nothing within 0.1 m
     assert not inactive.pairs and (values[:, :-1] == 0).all() and (values[:, -1] < -1e8).all()
@@ -72,3 +75,33 @@ def test_a_row_predicts_the_distance_change_of_a_small_step(world):
     after = scene.closest_points(cp.body_a, cp.body_b).distance
     scene.update(state)
     assert (after - cp.distance) / h == pytest.approx(values[0, :-1] @ u, rel=1e-3, abs=1e-6)
+
+
+def test_a_tilted_plate_over_a_floor_gets_rows_at_its_low_corners():
+    """A plate whose face is nearly parallel to the floor: besides the witness point, its
+    corners near the floor get rows, each at the corner's true height (exact for a
+    floor), so a rotation cannot bring an unwatched corner down."""
+    from kineverse.geometry import CollisionScene
+    from kineverse.kinematics import Box, RigidBody, Shape
+    from kineverse.model import Create, Model
+
+    z, tilt = km.Position("plate/z"), km.Position("plate/tilt")
+    m = Model()
+    m.append("world", Create("world", {}))
+    m.append("floor", Create("world/floor", RigidBody(collisions=(Shape(Box((2, 2, 0.1))),))))
+    pose = km.translation(0, 0, z) @ km.rotation_x(tilt)
+    plate = RigidBody(pose=pose, collisions=(Shape(Box((0.2, 0.1, 0.01))),))
+    m.append("plate", Create("world/plate", plate))
+    scene = CollisionScene(m)
+    assert len(scene.vertices("world/plate")) == 8 and len(scene.vertices("world/floor")) == 8
+    rows = CollisionAvoidance(scene, [z.derivative(), tilt.derivative()], "world/plate")
+    state = {z: 0.08, tilt: 0.01}
+    scene.update(state)
+    values = rows.parameter_values(state, 0.05).reshape(rows.max_rows, -1)
+    _, height = rows._candidates(rows.pairs)
+    T = scene.pose("world/plate")
+    corners = scene.vertices("world/plate") @ T[:3, :3].T + T[:3, 3]
+    low = np.sort(corners[:, 2] - 0.05)[:4]  # the floor's top is at z = 0.05
+    for h in low:  # every low corner has a row at its height (the witness may be one)
+        assert np.abs(height - h).min() < 1e-9
+    assert (values[:, -1] > -1e8).sum() >= 4  # the witness and the other low corners

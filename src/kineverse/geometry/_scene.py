@@ -196,6 +196,22 @@ class CollisionScene(SceneQueries):
         """A point fixed on ``body`` (in body coordinates) as an expression of its pose."""
         return self.pose_expression(body) @ km.point3(*local[:3])
 
+    def vertices(self, body: PathLike) -> np.ndarray:
+        """The vertices of the body's convex shapes (hulls, convex parts, box corners) in
+        the body's frame, (n, 3); none of triangle BVHs and curved primitives."""
+        out = [np.zeros((0, 3))]
+        for obj, t_shape in self._entry(body).objects:
+            geometry = obj.collisionGeometry()
+            if isinstance(geometry, coal.ConvexBase):
+                points = np.asarray(geometry.points(), dtype=float).reshape(-1, 3)
+            elif isinstance(geometry, coal.Box):
+                signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+                points = signs * np.asarray(geometry.halfSide, dtype=float)
+            else:
+                continue
+            out.append(points @ t_shape[:3, :3].T + t_shape[:3, 3])
+        return np.concatenate(out)
+
     def _entry(self, body: PathLike) -> Body:
         path = Path(body)
         try:

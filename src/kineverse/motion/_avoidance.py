@@ -26,6 +26,7 @@ import numpy as np
 from .. import math as km
 from ..errors import KineverseError
 from ..model import Constraint, Path, PathLike
+from ._avoidance_rows import RowCandidates
 from ._qp import _BIG, SoftConstraint
 
 __all__ = ["CollisionAvoidance"]
@@ -132,7 +133,7 @@ class CollisionAvoidance:
                 self.soft.append(SoftConstraint(row_name, lower, _BIG, expr, weight))
         #: The pairs in the rows of the last :meth:`parameter_values` call, nearest first.
         self.pairs: list[Any] = []
-        self._memory: dict[tuple[Path, Path], list[_Witness]] = {}
+        self._candidates = RowCandidates(scene, self.bodies, witnesses=self.WITNESSES)
         self._values = np.zeros(len(self.parameters))
 
     def _relevant(self, cp: Any) -> bool:
@@ -170,9 +171,9 @@ class CollisionAvoidance:
         values[:, :n_u] = 0.0
         values[:, n_u] = -_BIG
         if not pairs:
-            self._memory = {}
+            self._candidates.memory = {}
             return self._values.copy()
-        witness, distance = self._witnesses(pairs)
+        witness, distance = self._candidates(pairs)
         order = np.argsort(distance, kind="stable")[: self.max_rows]
         pair, la, lb, normal = witness[0][order], *(w[order] for w in witness[1:])
         distance = distance[order]
@@ -196,57 +197,6 @@ class CollisionAvoidance:
         values[:k, :n_u] = g
         values[:k, n_u] = np.where(stuck, -_BIG, lower)
         return self._values.copy()
-
-    def _witnesses(
-        self, pairs: list[Any]
-    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
-        """The row candidates of ``pairs``: (pair index, l_a, l_b, world normal) and their
-        distances — each pair's witness points, then its remembered other ones (carried
-        with the bodies, measured along the carried normal); updates the memory."""
-        la = np.array([cp.local_a for cp in pairs])
-        lb = np.array([cp.local_b for cp in pairs])
-        normal = np.array([cp.normal for cp in pairs])
-        distance = np.array([cp.distance for cp in pairs])
-        T_a = np.stack([self.scene.pose(cp.body_a) for cp in pairs])
-        T_b = np.stack([self.scene.pose(cp.body_b) for cp in pairs])
-        normal_a = np.einsum("kji,kj->ki", T_a[:, :3, :3], normal)  # Rᵀ n
-        keys = [(cp.body_a, cp.body_b) for cp in pairs]
-        owner: list[int] = []
-        remembered: list[_Witness] = []
-        for k, key in enumerate(keys):
-            for w in self._memory.get(key, ()):
-                owner.append(k)
-                remembered.append(w)
-        pair = np.arange(len(pairs))
-        memory = {key: [(la[k], lb[k], normal_a[k])] for k, key in enumerate(keys)}
-        if not owner:
-            self._memory = memory
-            return (pair, la, lb, normal), distance
-        o = np.array(owner)
-        mla, mlb, mna = (np.array([w[i] for w in remembered]) for i in range(3))
-        other = np.maximum(np.abs(mla - la[o]).max(axis=1), np.abs(mlb - lb[o]).max(axis=1)) > 1e-3
-        o, mla, mlb, mna = o[other], mla[other], mlb[other], mna[other]
-        rank = np.arange(len(o)) - np.searchsorted(o, o)  # most recent first, per pair
-        keep = rank < self.WITNESSES - 1
-        o, mla, mlb, mna = o[keep], mla[keep], mlb[keep], mna[keep]
-        for k, a, b, n in zip(o.tolist(), mla, mlb, mna, strict=True):
-            memory[keys[k]].append((a, b, n))
-        self._memory = memory
-        Ra, Rb = T_a[o, :3, :3], T_b[o, :3, :3]
-        mn = np.einsum("kij,kj->ki", Ra, mna)
-        gap = np.einsum("kij,kj->ki", Ra, mla) + T_a[o, :3, 3]
-        gap -= np.einsum("kij,kj->ki", Rb, mlb) + T_b[o, :3, 3]
-        carried = np.einsum("ki,ki->k", mn, gap)
-        candidates = (
-            np.concatenate([pair, o]),
-            np.concatenate([la, mla]),
-            np.concatenate([lb, mlb]),
-            np.concatenate([normal, mn]),
-        )
-        return candidates, np.concatenate([distance, carried])
-
-
-_Witness = tuple[np.ndarray, np.ndarray, np.ndarray]  # l_a, l_b, normal in a's frame
 
 
 def _prefixes(paths: Iterable[PathLike] | PathLike) -> list[Path]:

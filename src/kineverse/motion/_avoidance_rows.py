@@ -1,0 +1,158 @@
+"""The row candidates of collision avoidance: each pair's witness points, the witness
+points it had in recent cycles, and the robot side's vertices close to the witness plane."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from ..model import Path
+
+__all__ = ["RowCandidates"]
+
+_Witness = tuple[np.ndarray, np.ndarray, np.ndarray]  # l_a, l_b, normal in a's frame
+
+
+class RowCandidates:
+    """Row candidates for the pairs of one cycle (see :meth:`__call__`).
+
+    Args:
+        scene: the collision scene (its ``vertices(body)`` and ``pose(body)``).
+        bodies: the robot bodies (the side whose vertices get rows).
+        witnesses: how many witness point pairs per body pair (the current one and the
+            most recent other ones).
+        vertex_rows: how many of the robot side's vertices per pair.
+        band: vertices farther than this above the pair's distance get no row [m].
+    """
+
+    def __init__(
+        self,
+        scene: Any,
+        bodies: Iterable[Path],
+        *,
+        witnesses: int = 3,
+        vertex_rows: int = 4,
+        band: float = 0.005,
+    ) -> None:
+        self.scene = scene
+        self.witnesses, self.vertex_rows, self.band = witnesses, vertex_rows, band
+        found = {b: np.asarray(scene.vertices(b), dtype=float) for b in bodies}
+        found = {b: v for b, v in found.items() if len(v)}
+        self._slot = {b: i for i, b in enumerate(found)}
+        size = max((len(v) for v in found.values()), default=1)
+        self._vertices = np.full((len(found), size, 3), np.nan)  # NaN: padding
+        for b, v in found.items():
+            self._vertices[self._slot[b], : len(v)] = v
+        self.memory: dict[tuple[Path, Path], list[_Witness]] = {}
+
+    def __call__(
+        self, pairs: list[Any]
+    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """The row candidates of ``pairs`` (closest points): (pair index, l_a, l_b, world
+        normal) and their distances along the normal — each pair's witness points, its
+        remembered other ones (carried with the bodies, measured along the carried
+        normal), and the robot side's vertices nearest to the plane through the other
+        side's witness point normal to n (a vertex's height above that plane; below
+        the distance of the vertex to a convex other side). Updates the memory."""
+        la = np.array([cp.local_a for cp in pairs])
+        lb = np.array([cp.local_b for cp in pairs])
+        normal = np.array([cp.normal for cp in pairs])
+        distance = np.array([cp.distance for cp in pairs])
+        T_a = np.stack([self.scene.pose(cp.body_a) for cp in pairs])
+        T_b = np.stack([self.scene.pose(cp.body_b) for cp in pairs])
+        keys = [(cp.body_a, cp.body_b) for cp in pairs]
+        pair = np.arange(len(pairs))
+        parts: list[tuple[np.ndarray, ...]] = [(pair, la, lb, normal, distance)]
+        parts.append(self._remembered(keys, la, lb, normal, T_a, T_b))
+        slot_a = np.array([self._slot.get(cp.body_a, -1) for cp in pairs])
+        slot_b = np.array([self._slot.get(cp.body_b, -1) for cp in pairs])
+        if self.vertex_rows and len(self._vertices):
+            on_a = slot_a >= 0
+            on_b = ~on_a & (slot_b >= 0)
+            geometry = (la, lb, normal, distance, T_a, T_b)
+            parts.append(self._vertex_rows(True, on_a, slot_a, *geometry))
+            parts.append(self._vertex_rows(False, on_b, slot_b, *geometry))
+        joined = [np.concatenate([p[i] for p in parts]) for i in range(5)]
+        return (joined[0], joined[1], joined[2], joined[3]), joined[4]
+
+    def _vertex_rows(
+        self,
+        a_side: bool,
+        use: np.ndarray,
+        slot: np.ndarray,
+        la: np.ndarray,
+        lb: np.ndarray,
+        normal: np.ndarray,
+        distance: np.ndarray,
+        T_a: np.ndarray,
+        T_b: np.ndarray,
+    ) -> tuple[np.ndarray, ...]:
+        """Rows for the vertices of the robot body on side a (``a_side``; ``slot``: its
+        vertex slot) or b of the pairs ``use``."""
+        k = np.nonzero(use)[0]
+        if not len(k):
+            return _empty()
+        T_own, T_other = (T_a[k], T_b[k]) if a_side else (T_b[k], T_a[k])
+        l_own, l_other = (la[k], lb[k]) if a_side else (lb[k], la[k])
+        n = normal[k] if a_side else -normal[k]  # towards the robot side
+        R = T_own[:, :3, :3]
+        other = np.einsum("kij,kj->ki", T_other[:, :3, :3], l_other) + T_other[:, :3, 3]
+        n_own = np.einsum("kji,kj->ki", R, n)  # Rᵀ n
+        q = np.einsum("kji,kj->ki", R, other - T_own[:, :3, 3])  # the plane's point
+        V = self._vertices[slot[k]]  # (k, V, 3)
+        h = np.einsum("kvi,ki->kv", V - q[:, None], n_own)
+        apart = np.abs(V - l_own[:, None]).max(axis=2) > 1e-3  # not the witness itself
+        ok = apart & (h < distance[k, None] + self.band)  # NaN padding is never ok
+        h = np.where(ok, h, np.inf)
+        best = np.argsort(h, axis=1, kind="stable")[:, : self.vertex_rows]
+        chosen = np.take_along_axis(h, best, axis=1)
+        row, col = np.nonzero(np.isfinite(chosen))
+        pk, vk = k[row], best[row, col]
+        vertex = V[row, vk]
+        la_rows = vertex if a_side else la[pk]
+        lb_rows = lb[pk] if a_side else vertex
+        return pk, la_rows, lb_rows, normal[pk], chosen[row, col]
+
+    def _remembered(
+        self,
+        keys: list[tuple[Path, Path]],
+        la: np.ndarray,
+        lb: np.ndarray,
+        normal: np.ndarray,
+        T_a: np.ndarray,
+        T_b: np.ndarray,
+    ) -> tuple[np.ndarray, ...]:
+        """The remembered other witness points of each pair (more than 1 mm apart on a
+        body from the current ones), most recent first; the memory moves on."""
+        normal_a = np.einsum("kji,kj->ki", T_a[:, :3, :3], normal)  # Rᵀ n
+        owner: list[int] = []
+        remembered: list[_Witness] = []
+        for k, key in enumerate(keys):
+            for w in self.memory.get(key, ()):
+                owner.append(k)
+                remembered.append(w)
+        memory = {key: [(la[k], lb[k], normal_a[k])] for k, key in enumerate(keys)}
+        self.memory = memory
+        if not owner:
+            return _empty()
+        o = np.array(owner)
+        mla, mlb, mna = (np.array([w[i] for w in remembered]) for i in range(3))
+        other = np.maximum(np.abs(mla - la[o]).max(axis=1), np.abs(mlb - lb[o]).max(axis=1)) > 1e-3
+        o, mla, mlb, mna = o[other], mla[other], mlb[other], mna[other]
+        rank = np.arange(len(o)) - np.searchsorted(o, o)  # most recent first, per pair
+        keep = rank < self.witnesses - 1
+        o, mla, mlb, mna = o[keep], mla[keep], mlb[keep], mna[keep]
+        for k, a, b, n in zip(o.tolist(), mla, mlb, mna, strict=True):
+            memory[keys[k]].append((a, b, n))
+        Ra, Rb = T_a[o, :3, :3], T_b[o, :3, :3]
+        mn = np.einsum("kij,kj->ki", Ra, mna)
+        gap = np.einsum("kij,kj->ki", Ra, mla) + T_a[o, :3, 3]
+        gap -= np.einsum("kij,kj->ki", Rb, mlb) + T_b[o, :3, 3]
+        return o, mla, mlb, mn, np.einsum("ki,ki->k", mn, gap)
+
+
+def _empty() -> tuple[np.ndarray, ...]:
+    three = np.zeros((0, 3))
+    return np.zeros(0, dtype=int), three, three, three, np.zeros(0)
