@@ -286,3 +286,37 @@ def test_a_model_change_keeps_the_scene_configuration():
     m.append("c", Create("world/c", RigidBody(collisions=(Shape(Sphere(0.1)),))))
     m.dispatch_events()
     np.testing.assert_allclose(scene.pose("world/a")[:3, 3], [2.0, 0.0, 0.0])
+
+
+def test_small_motions_skip_far_pairs_and_still_equal_fresh_exact_queries(pr2_in_kitchen):
+    """Over small steps, a pair last farther than the query distance by more than its
+    bodies moved is not queried again; the answers equal fresh exact queries at every
+    step, and pair_arrays gives the same as pairs_within."""
+    scene = CollisionScene(pr2_in_kitchen)
+    rng = np.random.default_rng(7)
+    state = rng.uniform(-0.3, 0.3, len(scene.symbols))
+    robot = [b for b in scene.bodies if str(b).startswith("pr2/")]
+    kitchen = [b for b in scene.bodies if str(b).startswith("kitchen/")]
+    for _ in range(6):
+        state = state + rng.uniform(-0.01, 0.01, len(state))
+        scene.update(state)
+        found = {
+            frozenset((c.body_a, c.body_b)): c.distance
+            for c in scene.pairs_within(0.1, between=("pr2", "kitchen"))
+        }
+        arrays = scene.pair_arrays(0.1, between=("pr2", "kitchen"))
+        paths = arrays.paths
+        as_arrays = {
+            frozenset((paths[a], paths[b])): d
+            for a, b, d in zip(arrays.first, arrays.second, arrays.distance, strict=True)
+        }
+        brute = {}
+        for r in robot:
+            for k in kitchen:
+                d = scene.closest_points(r, k).distance
+                if d < 0.1 and not scene.rules_skip(r, k):
+                    brute[frozenset((r, k))] = d
+        assert found.keys() == brute.keys() == as_arrays.keys() and len(brute) > 3
+        for key, d in brute.items():
+            assert found[key] == pytest.approx(d, abs=1e-9)
+            assert as_arrays[key] == pytest.approx(d, abs=1e-9)

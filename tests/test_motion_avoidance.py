@@ -98,7 +98,10 @@ def test_a_tilted_plate_over_a_floor_gets_rows_at_its_low_corners():
     state = {z: 0.08, tilt: 0.01}
     scene.update(state)
     values = rows.parameter_values(state, 0.05).reshape(rows.max_rows, -1)
-    _, height = rows._candidates(rows.pairs)
+    pairs = scene.pair_arrays(rows.query_distance)
+    T = scene.body_poses(np.concatenate([pairs.first, pairs.second]))
+    rows._candidates.forget()
+    _, height = rows._candidates(pairs, T[:1], T[1:])
     T = scene.pose("world/plate")
     corners = scene.vertices("world/plate") @ T[:3, :3].T + T[:3, 3]
     low = np.sort(corners[:, 2] - 0.05)[:4]  # the floor's top is at z = 0.05

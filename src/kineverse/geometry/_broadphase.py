@@ -35,6 +35,7 @@ class Index:
     centre: np.ndarray  # (objects, 3): local AABB centre, in the shape's frame
     half: np.ndarray  # (objects, 3): local AABB half extents
     radius: np.ndarray  # (objects,): radius of the sphere around the local AABB
+    reach: np.ndarray = field(init=False)  # (bodies,): radius around the origin holding all
     stamps: np.ndarray = field(init=False)
     T: np.ndarray = field(init=False)  # (bodies, 4, 4): T_world_body
     boxes: Boxes = field(init=False)  # world bounding volumes per object
@@ -48,6 +49,10 @@ class Index:
         self.T = np.zeros((n, 4, 4))
         self.boxes = Boxes(np.zeros((objects, 3)), np.zeros((objects, 3)), self.radius)
         self.lo, self.hi = np.zeros((n, 3)), np.zeros((n, 3))
+        centre = np.einsum("kij,kj->ki", self.T_shape[:, :3, :3], self.centre)
+        centre += self.T_shape[:, :3, 3]  # each object's box centre in its body's frame
+        self.reach = np.zeros(n)
+        np.maximum.at(self.reach, self.owner, np.linalg.norm(centre, axis=1) + self.radius)
 
     @property
     def paths(self) -> list[Path]:

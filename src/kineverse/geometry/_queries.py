@@ -11,7 +11,7 @@ import numpy as np
 from ..model import Path, PathLike
 from ._broadphase import Index
 from ._pairs import Layout, PairQueries
-from ._results import ClosestPoints, Contact
+from ._results import ClosestPoints, Contact, PairArrays
 from ._rules import rule_mask
 
 if TYPE_CHECKING:
@@ -130,7 +130,7 @@ class SceneQueries:
         index = self._index()
         ii, jj = np.array([index.where[Path(a)]]), np.array([index.where[Path(b)]])
         index.refresh()
-        d, pa, pb, normal, _ = self._queries.exact(index.layout, ii, jj, index.boxes)
+        d, pa, pb, normal, _, _ = self._queries.exact(index.layout, ii, jj, index.boxes)
         # rigid: the inverse is Rᵀ(p − t)
         ta, tb = index.T[ii[0]], index.T[jj[0]]
         return ClosestPoints(
@@ -158,7 +158,7 @@ class SceneQueries:
         others = np.where(ii == i, jj, ii)
         ii = np.full(len(others), i)
         return self._queries.query(
-            index.layout, index.T, index.stamps, ii, others, within, index.boxes
+            index.layout, index.T, index.stamps, ii, others, within, index.boxes, index.reach
         )
 
     def pairs_within(
@@ -185,8 +185,32 @@ class SceneQueries:
         """
         index, ii, jj = self._pairs_near(distance, ignore_rules, between, bodies)
         return self._queries.query(
-            index.layout, index.T, index.stamps, ii, jj, distance, index.boxes
+            index.layout, index.T, index.stamps, ii, jj, distance, index.boxes, index.reach
         )
+
+    def pair_arrays(
+        self,
+        distance: float,
+        *,
+        between: Between = None,
+        ignore_rules: bool = False,
+        bodies: Iterable[PathLike] | None = None,
+    ) -> PairArrays:
+        """:meth:`pairs_within` as arrays (for vectorised use, e.g. one row per pair):
+        ``first``/``second`` index ``paths`` (the scene's bodies), then distances, world
+        witness points and normals, and the witness points in the bodies' frames,
+        nearest first."""
+        index, ii, jj = self._pairs_near(distance, ignore_rules, between, bodies)
+        return self._queries.arrays(
+            index.layout, index.T, index.stamps, ii, jj, distance, index.boxes, index.reach
+        )
+
+    def body_poses(self, indices: np.ndarray) -> np.ndarray:
+        """T_world_body of the bodies ``indices`` (in :class:`PairArrays`' ``paths``),
+        (k, 4, 4)."""
+        index = self._index()
+        index.refresh()
+        return index.T[indices]
 
     def candidates(
         self, distance: float, *, between: Between = None, ignore_rules: bool = False

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..model import Path
 
-__all__ = ["ClosestPoints", "Contact", "Records"]
+__all__ = ["ClosestPoints", "Contact", "PairArrays", "Records"]
 
 
 class ClosestPoints(NamedTuple):
@@ -56,6 +56,24 @@ class Contact(NamedTuple):
         return id(self)
 
 
+class PairArrays(NamedTuple):
+    """Pair results as arrays, nearest first: ``first``/``second`` are body indices (in
+    ``paths``, the scene's body order, the same list object until the scene's bodies
+    change), the rest as in :class:`ClosestPoints` (world points and normal, points in
+    the bodies' frames); ``slot``: the records' rows."""
+
+    paths: list[Path]
+    slot: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+    distance: np.ndarray
+    point_a: np.ndarray
+    point_b: np.ndarray
+    normal: np.ndarray
+    local_a: np.ndarray
+    local_b: np.ndarray
+
+
 class Records:
     """The last exact result of every body pair queried, as arrays sorted by the pair's
     key ``i·n + j`` (body indices of :attr:`paths`): the bodies' pose stamps at the time,
@@ -69,6 +87,7 @@ class Records:
         self.stamp = np.zeros((0, 2), dtype=np.int64)
         self.rel = np.zeros((0, 3, 4))
         self.dist = np.zeros(0)
+        self.bound = np.zeros(0, dtype=bool)  # dist is only a lower bound (no witnesses)
         self.local = np.zeros((0, 3, 3))
         self.world = np.zeros((0, 3, 3))
         self.cp: list[ClosestPoints | None] = []
@@ -79,6 +98,7 @@ class Records:
         rows = rows[order]
         self.key = key[order]
         self.stamp, self.rel, self.dist = self.stamp[rows], self.rel[rows], self.dist[rows]
+        self.bound = self.bound[rows]
         self.local, self.world = self.local[rows], self.world[rows]
         self.cp = [self.cp[r] for r in rows.tolist()]
 
@@ -123,24 +143,6 @@ class Records:
             out[out] = np.abs(self.rel[slots[out]] - rel[out]).max(axis=(1, 2)) < 1e-12
         return out
 
-    def reuse(self, slots: np.ndarray, within: float) -> tuple[np.ndarray, list[ClosestPoints]]:
-        """The records' results closer than ``within``: distances and closest points."""
-        near = slots[self.dist[slots] < within]
-        out = []
-        n = len(self.paths)
-        for s in near.tolist():
-            cp = self.cp[s]
-            if cp is None:  # the arrays are copies: the records change in place later
-                k = int(self.key[s])
-                (pa, pb, normal), (la, lb, _) = self.world[s].copy(), self.local[s].copy()
-                cp = ClosestPoints(
-                    self.paths[k // n], self.paths[k % n], float(self.dist[s]), pa, pb,
-                    normal, la, lb,
-                )  # fmt: skip
-                self.cp[s] = cp
-            out.append(cp)
-        return self.dist[near], out
-
     def store(
         self,
         ii: np.ndarray,
@@ -153,47 +155,63 @@ class Records:
         world: np.ndarray,
         exact: np.ndarray,
         within: float,
-    ) -> list[ClosestPoints]:
-        """Record new results of the pairs (ii, jj) (their records ``slots``; rows of
-        ``rel`` that are NaN keep the record's relative pose, rows not ``exact`` drop the
-        record) and return the closest points of those closer than ``within``, in order.
-        ``local`` and ``world`` must be fresh arrays: the results keep views of them."""
-        near = np.nonzero(exact & (dist < within))[0]
-        paths = self.paths
-        rows = (local[:, 0], local[:, 1], world[:, 0], world[:, 1], world[:, 2])
-        la, lb, pa, pb, normal = (list(a) for a in rows)
-        cps = [
-            ClosestPoints(paths[i], paths[j], d, pa[k], pb[k], normal[k], la[k], lb[k])
-            for i, j, d, k in zip(
-                ii[near].tolist(), jj[near].tolist(), dist[near].tolist(), near.tolist(),
-                strict=True,
-            )
-        ]  # fmt: skip
+    ) -> np.ndarray:
+        """Record new results of the pairs (ii, jj) (their records ``slots``, −1: new;
+        rows of ``rel`` that are NaN keep the record's relative pose; rows not ``exact``
+        record ``dist`` as a lower bound only); returns the keys of those closer than
+        ``within``."""
         hit = slots >= 0
-        kept = hit & exact
-        s = slots[kept]
-        self.stamp[s, 0], self.stamp[s, 1] = stamps[ii[kept]], stamps[jj[kept]]
-        new_rel = kept & ~np.isnan(rel[:, 0, 0])
+        s = slots[hit]
+        self.stamp[s, 0], self.stamp[s, 1] = stamps[ii[hit]], stamps[jj[hit]]
+        new_rel = hit & ~np.isnan(rel[:, 0, 0])
         self.rel[slots[new_rel]] = rel[new_rel]
-        self.dist[s], self.local[s], self.world[s] = dist[kept], local[kept], world[kept]
+        self.dist[s], self.local[s], self.world[s] = dist[hit], local[hit], world[hit]
+        self.bound[s] = ~exact[hit]
         for r in s.tolist():
             self.cp[r] = None
-        for k, cp in zip(near.tolist(), cps, strict=True):
-            if hit[k]:
-                self.cp[int(slots[k])] = cp
-        gone = slots[hit & ~exact]  # only known to be farther than within: no result
-        self.stamp[gone], self.rel[gone] = -1, np.nan
-        add = np.nonzero(~hit & exact)[0]
-        if len(add):
-            made: dict[int, ClosestPoints] = dict(zip(near.tolist(), cps, strict=True))
-            before = len(self.key)
-            self.key = np.concatenate([self.key, ii[add].astype(np.int64) * len(paths) + jj[add]])
-            stamp = np.stack([stamps[ii[add]], stamps[jj[add]]], axis=1)
-            self.stamp = np.concatenate([self.stamp, stamp])
-            self.rel = np.concatenate([self.rel, rel[add]])
-            self.dist = np.concatenate([self.dist, dist[add]])
-            self.local = np.concatenate([self.local, local[add]])
-            self.world = np.concatenate([self.world, world[add]])
-            self.cp.extend(made.get(k) for k in add.tolist())
-            self._select(np.arange(before + len(add)), self.key)
-        return cps
+        add = np.nonzero(~hit)[0]
+        near = exact & (dist < within)
+        keys = ii[near].astype(np.int64) * len(self.paths) + jj[near]
+        if not len(add):
+            return keys
+        before = len(self.key)
+        key = ii[add].astype(np.int64) * len(self.paths) + jj[add]
+        self.key = np.concatenate([self.key, key])
+        stamp = np.stack([stamps[ii[add]], stamps[jj[add]]], axis=1)
+        self.stamp = np.concatenate([self.stamp, stamp])
+        self.rel = np.concatenate([self.rel, rel[add]])
+        self.dist = np.concatenate([self.dist, dist[add]])
+        self.bound = np.concatenate([self.bound, ~exact[add]])
+        self.local = np.concatenate([self.local, local[add]])
+        self.world = np.concatenate([self.world, world[add]])
+        self.cp.extend([None] * len(add))
+        self._select(np.arange(before + len(add)), self.key)
+        return keys
+
+    def arrays(self, slots: np.ndarray) -> PairArrays:
+        """The records ``slots`` as :class:`PairArrays` (copies)."""
+        n = max(len(self.paths), 1)
+        key = self.key[slots]
+        local, world = self.local[slots], self.world[slots]
+        return PairArrays(
+            self.paths, slots, key // n, key % n, self.dist[slots], world[:, 0], world[:, 1],
+            world[:, 2], local[:, 0], local[:, 1],
+        )  # fmt: skip
+
+    def closest_points(self, slots: np.ndarray) -> list[ClosestPoints]:
+        """The results of the records ``slots`` (made once per record and result; their
+        arrays are copies, the records change in place later)."""
+        cps, paths, n = self.cp, self.paths, len(self.paths)
+        todo = [s for s in slots.tolist() if cps[s] is None]
+        if todo:
+            rows = np.array(todo, dtype=np.int64)
+            world, local = self.world[rows], self.local[rows]  # copies
+            pa, pb, normal = list(world[:, 0]), list(world[:, 1]), list(world[:, 2])
+            la, lb = list(local[:, 0]), list(local[:, 1])
+            keys, dist = self.key[rows].tolist(), self.dist[rows].tolist()
+            for r, s in enumerate(todo):
+                k = keys[r]
+                cps[s] = ClosestPoints(
+                    paths[k // n], paths[k % n], dist[r], pa[r], pb[r], normal[r], la[r], lb[r]
+                )
+        return [cps[s] for s in slots.tolist()]

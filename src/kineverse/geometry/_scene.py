@@ -234,7 +234,8 @@ class CollisionScene(SceneQueries):
         sub = self._all
         if sub.function is not None:
             states = np.random.default_rng(0).uniform(-1.5, 1.5, (samples, len(sub.symbols)))
-            moving = sub.function.batch(states)["T"].reshape(samples, -1, 4, 4)
+            out = sub.function.batch(states).reshape(samples, -1, 3, 4)
+            moving = sub.poses(out)
             where = {b: i for i, b in enumerate(sub.bodies)}
             for i, p in enumerate(paths):
                 if p in where:

@@ -60,17 +60,22 @@ class Subworld:
         self.function = None
         if self._entries:
             placed = [e.pose @ t for e in self._entries for _, t in e.objects]
-            # rotations and translations as separate stacks: each item is a contiguous
-            # view, which coal takes without conversion
+            # one output array (the compiled function's fastest call): the top 3×4 of
+            # every body pose, then of every coal object's pose
             self.function = km.compile(
-                {
-                    "T": [e.pose for e in self._entries],
-                    "R": [km.as_expr(p)[:3, :3] for p in placed],
-                    "p": [km.as_expr(p)[:3, 3] for p in placed],
-                },
+                [km.as_expr(p)[:3, :] for p in [e.pose for e in self._entries] + placed],
                 self.symbols,
                 backend=scene.backend,
             )
+
+    def poses(self, out: np.ndarray) -> np.ndarray:
+        """The body poses T_world_body (n, 4, 4) from the function's output ``out``
+        (…, n + objects, 3, 4)."""
+        n = len(self._entries)
+        T = np.zeros((*out.shape[:-3], n, 4, 4))
+        T[..., :3, :] = out[..., :n, :, :]
+        T[..., 3, 3] = 1.0
+        return T
 
     def update(self, state: Mapping[km.Symbol, float] | Sequence[float] | np.ndarray) -> None:
         """Evaluate the poses for ``state`` (a mapping or a vector ordered like
@@ -81,16 +86,17 @@ class Subworld:
             state = [state.get(s, 0.0) for s in self.symbols]
         values = np.asarray(state, dtype=float)
         out = self.function(values)
-        T, R, p = out["T"], out["R"], out["p"]
+        T = self.poses(out)
+        placed = out[len(self._entries) :]
         moving = None if self._last is None else self._depends[:, values != self._last].any(1)
         self._last = values.copy()
         if moving is None or moving.all():
             for entry, t in zip(self._entries, T, strict=True):
                 entry.T_world_body = t
                 entry.stamp = next(STAMPS)
-            for obj, r, t in zip(self._objects, R, p, strict=True):
-                obj.setRotation(r)
-                obj.setTranslation(t)
+            for obj, t in zip(self._objects, placed, strict=True):
+                obj.setRotation(t[:, :3])
+                obj.setTranslation(t[:, 3])
                 obj.computeAABB()
             return
         # only bodies depending on a changed value: the others keep their pose
@@ -98,7 +104,8 @@ class Subworld:
             self._entries[e].T_world_body = T[e]
             self._entries[e].stamp = next(STAMPS)
             for o in range(self._first[e], self._first[e + 1]):
+                t = placed[o]
                 obj = self._objects[o]
-                obj.setRotation(R[o])
-                obj.setTranslation(p[o])
+                obj.setRotation(t[:, :3])
+                obj.setTranslation(t[:, 3])
                 obj.computeAABB()

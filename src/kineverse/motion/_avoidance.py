@@ -113,7 +113,10 @@ class CollisionAvoidance:
         for j in jacobians:
             used |= km.free_symbols(j)
         self.state_symbols = tuple(sorted(used, key=lambda s: s.name))
-        self._jacobians = km.compile({"J": jacobians}, self.state_symbols) if jacobians else None
+        # one C function, one output array (the compiled function's fastest call)
+        self._jacobians = (
+            km.compile(jacobians, self.state_symbols, backend="c") if jacobians else None
+        )
         n_u, k = len(self.controlled), self.max_rows
         base = f"kineverse/{name}"
         self._g = [[km.Position(f"{base}/{r}/g{j}") for j in range(n_u)] for r in range(k)]
@@ -131,16 +134,12 @@ class CollisionAvoidance:
                 self.constraints[row_name] = Constraint(lower, _BIG, expr)
             else:
                 self.soft.append(SoftConstraint(row_name, lower, _BIG, expr, weight))
-        #: The pairs in the rows of the last :meth:`parameter_values` call, nearest first.
-        self.pairs: list[Any] = []
+        self._last: Any = None
+        self._mask_key: tuple | None = None
+        self._mask = np.zeros((0, 0), dtype=bool)
+        self._mover_of = np.zeros(0, dtype=int)
         self._candidates = RowCandidates(scene, self.bodies, witnesses=self.WITNESSES)
         self._values = np.zeros(len(self.parameters))
-
-    def _relevant(self, cp: Any) -> bool:
-        a, b = cp.body_a, cp.body_b
-        if a in self.ignore or b in self.ignore:
-            return False
-        return (a in self.bodies and b in self.others) or (b in self.bodies and a in self.others)
 
     #: How many recent witness point pairs per body pair get a row.
     WITNESSES = 3
@@ -158,45 +157,85 @@ class CollisionAvoidance:
         when a finger's face slides parallel to a drawer's bottom and the witness jumps
         between its corners, every corner stays constrained. The nearest rows fill
         :attr:`max_rows`."""
-        found = self.scene.pairs_within(
+        found = self.scene.pair_arrays(
             self.query_distance,
             between=self._between,
             ignore_rules=self.ignore_rules,
             bodies=self.bodies,
         )
-        pairs = [cp for cp in found if self._relevant(cp)]
-        self.pairs = pairs[: self.max_rows]
+        relevant = self._relevant_mask(found.paths)[found.first, found.second]
+        pairs = found  # the relevant ones, nearest first
+        if not relevant.all():
+            pairs = found._replace(**{k: v[relevant] for k, v in _columns(found)})
+        self._last = pairs
         n_u = len(self.controlled)
         values = self._values.reshape(self.max_rows, n_u + 1)
         values[:, :n_u] = 0.0
         values[:, n_u] = -_BIG
-        if not pairs:
-            self._candidates.memory = {}
+        if not len(pairs.first):
+            self._candidates.forget()
             return self._values.copy()
-        witness, distance = self._candidates(pairs)
+        T = self.scene.body_poses(np.concatenate([pairs.first, pairs.second]))
+        T_a, T_b = T[: len(pairs.first)], T[len(pairs.first) :]
+        witness, distance = self._candidates(pairs, T_a, T_b)
         order = np.argsort(distance, kind="stable")[: self.max_rows]
         pair, la, lb, normal = witness[0][order], *(w[order] for w in witness[1:])
         distance = distance[order]
         k = len(order)
-        J = None
+        g = np.zeros((k, n_u))
         if self._jacobians is not None:
             x = np.array([state.get(s, 0.0) for s in self.state_symbols])
-            J = np.asarray(self._jacobians(x)["J"]).reshape(len(self._movers), 4, 4, n_u)[:, :3]
-        g = np.zeros((k, n_u))
-        for bodies, local, sign in (("body_a", la, 1.0), ("body_b", lb, -1.0)):
-            index = np.array([self._mover_index.get(getattr(cp, bodies), -1) for cp in pairs])
-            index = index[pair]
-            moving = index >= 0
-            if J is None or not moving.any():
-                continue
-            homogeneous = np.concatenate([local[moving], np.ones((moving.sum(), 1))], axis=1)
-            J_point = np.einsum("krcu,kc->kru", J[index[moving]], homogeneous)  # 3 × n_u
-            g[moving] += sign * np.einsum("kr,kru->ku", normal[moving], J_point)
+            J = self._jacobians(x).reshape(len(self._movers), 4, 4, n_u)[:, :3]
+            for bodies, local, sign in ((pairs.first, la, 1.0), (pairs.second, lb, -1.0)):
+                index = self._mover_of[bodies[pair]]
+                moving = index >= 0
+                if not moving.any():
+                    continue
+                homogeneous = np.concatenate([local[moving], np.ones((moving.sum(), 1))], axis=1)
+                # nᵀ (J l): the point's velocity along the normal
+                g[moving] += sign * np.einsum(
+                    "kr,krcu,kc->ku", normal[moving], J[index[moving]], homogeneous
+                )
         lower = np.minimum(self.gain * (self.d_min - distance) / dt, self.max_speed)
         stuck = np.abs(g).max(axis=1) < 1e-12  # no controlled velocity moves the pair
         values[:k, :n_u] = g
         values[:k, n_u] = np.where(stuck, -_BIG, lower)
         return self._values.copy()
+
+    @property
+    def pairs(self) -> list[Any]:
+        """The pairs of the last :meth:`parameter_values` call (nearest first, at most
+        :attr:`max_rows`) as the scene's closest points."""
+        last = self._last
+        if last is None:
+            return []
+        paths = last.paths
+        return [
+            self.scene.closest_points(paths[a], paths[b])
+            for a, b in zip(
+                last.first[: self.max_rows].tolist(),
+                last.second[: self.max_rows].tolist(),
+                strict=True,
+            )
+        ]
+
+    def _relevant_mask(self, paths: list[Path]) -> np.ndarray:
+        """Which body pairs (by the scene's body indices) get rows: one body of
+        :attr:`bodies` and one of :attr:`others`, neither ignored."""
+        key = (id(paths), frozenset(self.ignore))
+        if self._mask_key != key:
+            mine = np.array([p in self.bodies for p in paths])
+            others = np.array([p in self.others for p in paths])
+            ok = ~np.array([p in self.ignore for p in paths])
+            mask = (mine[:, None] & others[None, :]) | (others[:, None] & mine[None, :])
+            self._mask = mask & ok[:, None] & ok[None, :]
+            self._mover_of = np.array([self._mover_index.get(p, -1) for p in paths], dtype=int)
+            self._mask_key = key
+        return self._mask
+
+
+def _columns(found: Any) -> list[tuple[str, np.ndarray]]:
+    return [(k, v) for k, v in found._asdict().items() if k != "paths"]
 
 
 def _prefixes(paths: Iterable[PathLike] | PathLike) -> list[Path]:

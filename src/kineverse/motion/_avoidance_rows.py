@@ -12,8 +12,6 @@ from ..model import Path
 
 __all__ = ["RowCandidates"]
 
-_Witness = tuple[np.ndarray, np.ndarray, np.ndarray]  # l_a, l_b, normal in a's frame
-
 
 class RowCandidates:
     """Row candidates for the pairs of one cycle (see :meth:`__call__`).
@@ -45,29 +43,30 @@ class RowCandidates:
         self._vertices = np.full((len(found), size, 3), np.nan)  # NaN: padding
         for b, v in found.items():
             self._vertices[self._slot[b], : len(v)] = v
-        self.memory: dict[tuple[Path, Path], list[_Witness]] = {}
+        self._paths: list[Path] | None = None
+        self._slot_of = np.zeros(0, dtype=int)
+        self._memory: tuple[np.ndarray, np.ndarray, np.ndarray]
+        self.forget()
 
     def __call__(
-        self, pairs: list[Any]
+        self, pairs: Any, T_a: np.ndarray, T_b: np.ndarray
     ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
-        """The row candidates of ``pairs`` (closest points): (pair index, l_a, l_b, world
-        normal) and their distances along the normal — each pair's witness points, its
-        remembered other ones (carried with the bodies, measured along the carried
-        normal), and the robot side's vertices nearest to the plane through the other
-        side's witness point normal to n (a vertex's height above that plane; below
-        the distance of the vertex to a convex other side). Updates the memory."""
-        la = np.array([cp.local_a for cp in pairs])
-        lb = np.array([cp.local_b for cp in pairs])
-        normal = np.array([cp.normal for cp in pairs])
-        distance = np.array([cp.distance for cp in pairs])
-        T_a = np.stack([self.scene.pose(cp.body_a) for cp in pairs])
-        T_b = np.stack([self.scene.pose(cp.body_b) for cp in pairs])
-        keys = [(cp.body_a, cp.body_b) for cp in pairs]
-        pair = np.arange(len(pairs))
-        parts: list[tuple[np.ndarray, ...]] = [(pair, la, lb, normal, distance)]
+        """The row candidates of ``pairs`` (the scene's ``PairArrays``; ``T_a``/``T_b``:
+        the poses of their bodies): (pair index, l_a, l_b, world normal) and their
+        distances along the normal — each pair's witness points, its remembered other
+        ones (carried with the bodies, measured along the carried normal), and the robot
+        side's vertices nearest to the plane through the other side's witness point
+        normal to n (a vertex's height above that plane; below the distance of the
+        vertex to a convex other side). Updates the memory."""
+        if pairs.paths is not self._paths:  # the scene's bodies changed: renumber
+            self._paths = pairs.paths
+            self._slot_of = np.array([self._slot.get(p, -1) for p in pairs.paths], dtype=int)
+            self.forget()
+        la, lb, normal, distance = pairs.local_a, pairs.local_b, pairs.normal, pairs.distance
+        keys = pairs.first * len(pairs.paths) + pairs.second
+        parts: list[tuple[np.ndarray, ...]] = [(np.arange(len(keys)), la, lb, normal, distance)]
         parts.append(self._remembered(keys, la, lb, normal, T_a, T_b))
-        slot_a = np.array([self._slot.get(cp.body_a, -1) for cp in pairs])
-        slot_b = np.array([self._slot.get(cp.body_b, -1) for cp in pairs])
+        slot_a, slot_b = self._slot_of[pairs.first], self._slot_of[pairs.second]
         if self.vertex_rows and len(self._vertices):
             on_a = slot_a >= 0
             on_b = ~on_a & (slot_b >= 0)
@@ -102,8 +101,9 @@ class RowCandidates:
         n_own = np.einsum("kji,kj->ki", R, n)  # Rᵀ n
         q = np.einsum("kji,kj->ki", R, other - T_own[:, :3, 3])  # the plane's point
         V = self._vertices[slot[k]]  # (k, V, 3)
-        h = np.einsum("kvi,ki->kv", V - q[:, None], n_own)
-        apart = np.abs(V - l_own[:, None]).max(axis=2) > 1e-3  # not the witness itself
+        h = np.einsum("kvi,ki->kv", V, n_own) - np.einsum("ki,ki->k", q, n_own)[:, None]
+        offset = V - l_own[:, None]
+        apart = np.einsum("kvi,kvi->kv", offset, offset) > 1e-6  # not the witness itself
         ok = apart & (h < distance[k, None] + self.band)  # NaN padding is never ok
         h = np.where(ok, h, np.inf)
         best = np.argsort(h, axis=1, kind="stable")[:, : self.vertex_rows]
@@ -117,7 +117,7 @@ class RowCandidates:
 
     def _remembered(
         self,
-        keys: list[tuple[Path, Path]],
+        keys: np.ndarray,
         la: np.ndarray,
         lb: np.ndarray,
         normal: np.ndarray,
@@ -125,32 +125,38 @@ class RowCandidates:
         T_b: np.ndarray,
     ) -> tuple[np.ndarray, ...]:
         """The remembered other witness points of each pair (more than 1 mm apart on a
-        body from the current ones), most recent first; the memory moves on."""
+        body from the current ones), most recent first; the memory moves on: each pair's
+        current witness points, then its remembered ones, up to :attr:`witnesses`."""
         normal_a = np.einsum("kji,kj->ki", T_a[:, :3, :3], normal)  # Rᵀ n
-        owner: list[int] = []
-        remembered: list[_Witness] = []
-        for k, key in enumerate(keys):
-            for w in self.memory.get(key, ()):
-                owner.append(k)
-                remembered.append(w)
-        memory = {key: [(la[k], lb[k], normal_a[k])] for k, key in enumerate(keys)}
-        self.memory = memory
-        if not owner:
+        current = np.concatenate([la, lb, normal_a], axis=1)  # (k, 9)
+        previous_keys, rows, _ = self._memory
+        o = np.zeros(0, dtype=int)
+        if len(previous_keys) and len(keys):
+            by_key = np.argsort(keys)
+            at = np.minimum(np.searchsorted(keys[by_key], previous_keys), len(keys) - 1)
+            found = keys[by_key][at] == previous_keys
+            o, rows = by_key[at][found], rows[found]
+            moved = rows - current[o]
+            other = np.maximum(np.abs(moved[:, :3]).max(1), np.abs(moved[:, 3:6]).max(1)) > 1e-3
+            o, rows = o[other], rows[other]
+            order = np.argsort(o, kind="stable")  # per pair, most recent first
+            o, rows = o[order], rows[order]
+            keep = np.arange(len(o)) - np.searchsorted(o, o) < self.witnesses - 1
+            o, rows = o[keep], rows[keep]
+        owner = np.concatenate([np.arange(len(keys)), o])
+        self._memory = (keys[owner], np.concatenate([current, rows if len(o) else rows[:0]]), owner)
+        if not len(o):
             return _empty()
-        o = np.array(owner)
-        mla, mlb, mna = (np.array([w[i] for w in remembered]) for i in range(3))
-        other = np.maximum(np.abs(mla - la[o]).max(axis=1), np.abs(mlb - lb[o]).max(axis=1)) > 1e-3
-        o, mla, mlb, mna = o[other], mla[other], mlb[other], mna[other]
-        rank = np.arange(len(o)) - np.searchsorted(o, o)  # most recent first, per pair
-        keep = rank < self.witnesses - 1
-        o, mla, mlb, mna = o[keep], mla[keep], mlb[keep], mna[keep]
-        for k, a, b, n in zip(o.tolist(), mla, mlb, mna, strict=True):
-            memory[keys[k]].append((a, b, n))
+        mla, mlb, mna = rows[:, :3], rows[:, 3:6], rows[:, 6:]
         Ra, Rb = T_a[o, :3, :3], T_b[o, :3, :3]
         mn = np.einsum("kij,kj->ki", Ra, mna)
         gap = np.einsum("kij,kj->ki", Ra, mla) + T_a[o, :3, 3]
         gap -= np.einsum("kij,kj->ki", Rb, mlb) + T_b[o, :3, 3]
         return o, mla, mlb, mn, np.einsum("ki,ki->k", mn, gap)
+
+    def forget(self) -> None:
+        """Forget every remembered witness point."""
+        self._memory = (np.zeros(0, dtype=np.int64), np.zeros((0, 9)), np.zeros(0, dtype=int))
 
 
 def _empty() -> tuple[np.ndarray, ...]:
