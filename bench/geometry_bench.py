@@ -23,7 +23,7 @@ decomposed by "auto" (pooled);
 collision-avoidance rows (poses, rows, QP solve; ``kineverse.demos.drawer_reach``), the
 kitchen "auto" as above (``_bvh``: as BVHs); ``avoidance_min_distance_mm``: the smallest
 exact arm–kitchen distance over the reach (d_min = 20 mm).
-The first run decomposes the kitchen (minutes; cached on disk afterwards).
+The first run decomposes the kitchen (~20 s; cached on disk afterwards).
 
 Run: ``python bench/geometry_bench.py [--json]``
 """
@@ -73,7 +73,7 @@ def main() -> None:
         type=float,
         default=120.0,
         help="seconds CoACD may take per kitchen mesh not yet decomposed (the first run "
-        "decomposes them, minutes; cached on disk afterwards); slower ones use the BVH",
+        "decomposes them, ~20 s in all; cached on disk afterwards); slower ones use the BVH",
     )
     parser.add_argument(
         "--cpu",

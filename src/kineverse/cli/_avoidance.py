@@ -25,7 +25,7 @@ def add_demo(demos: Any) -> None:
         default="bvh",
         help="the kitchen's meshes: exact triangle BVHs, or 'auto': their convex decomposition "
         "where it is within 2 mm (faster queries; the first run decomposes the kitchen, "
-        "minutes, cached on disk) (default: %(default)s)",
+        "~20 s, cached on disk) (default: %(default)s)",
     )
     p.set_defaults(run=run)
 

@@ -75,7 +75,7 @@ class Index:
         if not len(o):
             return
         T_body = self.T[self.owner[o]]
-        R = np.einsum("kij,kjl->kil", T_body[:, :3, :3], self.T_shape[o, :3, :3])
+        R = T_body[:, :3, :3] @ self.T_shape[o, :3, :3]  # (matmul: faster than einsum)
         t = np.einsum("kij,kj->ki", T_body[:, :3, :3], self.T_shape[o, :3, 3]) + T_body[:, :3, 3]
         centre = np.einsum("kij,kj->ki", R, self.centre[o]) + t
         half = np.einsum("kij,kj->ki", np.abs(R), self.half[o])

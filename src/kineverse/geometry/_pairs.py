@@ -8,7 +8,7 @@ import coal
 import numpy as np
 
 from ..model import Path
-from ._results import ClosestPoints, PairArrays, Records
+from ._results import PairArrays, Records
 
 __all__ = ["Boxes", "Layout", "PairQueries", "object_pairs"]
 
@@ -136,23 +136,6 @@ class PairQueries:
                 normal[kk] = given if valid else 0.0
         return d, pa, pb, normal, exact, lower
 
-    def query(
-        self,
-        layout: Layout,
-        T: np.ndarray,
-        stamps: np.ndarray,
-        ii: np.ndarray,
-        jj: np.ndarray,
-        distance: float,
-        boxes: Boxes | None = None,
-        reach: np.ndarray | None = None,
-    ) -> list[ClosestPoints]:
-        """The closest points of the body pairs (ii[k], jj[k]) closer than ``distance``,
-        nearest first (``T[i]``: T_world_body of body i; ``stamps[i]`` changes whenever
-        body i moves); :meth:`arrays` gives the same as arrays."""
-        found = self.arrays(layout, T, stamps, ii, jj, distance, boxes, reach)
-        return self.records.closest_points(found.slot)
-
     def arrays(
         self,
         layout: Layout,
@@ -164,7 +147,9 @@ class PairQueries:
         boxes: Boxes | None = None,
         reach: np.ndarray | None = None,
     ) -> PairArrays:
-        """The pairs (ii[k], jj[k]) closer than ``distance``, nearest first, as arrays.
+        """The pairs (ii[k], jj[k]) closer than ``distance``, nearest first, as arrays
+        (``T[i]``: T_world_body of body i; ``stamps[i]`` changes whenever body i moves;
+        ``records.closest_points(found.slot)``: as closest points).
 
         A pair whose bodies did not move since its last query returns that result; a pair
         whose relative pose is unchanged (to 1e-12) carries it along with the bodies
@@ -194,7 +179,7 @@ class PairQueries:
             im, jm = ii[m], jj[m]
             Ra, Rb, ta, tb = T[im, :3, :3], T[jm, :3, :3], T[im, :3, 3], T[jm, :3, 3]
             rel = np.empty((len(m), 3, 4))
-            rel[:, :, :3] = np.einsum("kji,kjl->kil", Ra, Rb)  # R_aᵀ R_b
+            rel[:, :, :3] = Ra.transpose(0, 2, 1) @ Rb  # R_aᵀ R_b
             rel[:, :, 3] = np.einsum("kji,kj->ki", Ra, tb - ta)  # R_aᵀ (t_b − t_a)
             if reach is not None and len(records.key):  # still out of reach: no query
                 far = _out_of_reach(records, slot[m], rel, reach[jm], distance)

@@ -157,9 +157,10 @@ class SceneQueries:
         index, ii, jj = self._pairs_near(within, ignore_rules, bodies=(index.paths[i],))
         others = np.where(ii == i, jj, ii)
         ii = np.full(len(others), i)
-        return self._queries.query(
+        found = self._queries.arrays(
             index.layout, index.T, index.stamps, ii, others, within, index.boxes, index.reach
         )
+        return self._queries.records.closest_points(found.slot)
 
     def pairs_within(
         self,
@@ -183,10 +184,10 @@ class SceneQueries:
         best so far. Pairs whose relative pose did not change since their last query
         (e.g. furniture while only the robot moves) reuse it.
         """
-        index, ii, jj = self._pairs_near(distance, ignore_rules, between, bodies)
-        return self._queries.query(
-            index.layout, index.T, index.stamps, ii, jj, distance, index.boxes, index.reach
+        found = self.pair_arrays(
+            distance, between=between, ignore_rules=ignore_rules, bodies=bodies
         )
+        return self._queries.records.closest_points(found.slot)
 
     def pair_arrays(
         self,
