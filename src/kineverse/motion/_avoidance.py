@@ -135,7 +135,8 @@ class CollisionAvoidance:
             else:
                 self.soft.append(SoftConstraint(row_name, lower, _BIG, expr, weight))
         self._last: Any = None
-        self._mask_key: tuple | None = None
+        self._mask_paths: list[Path] | None = None
+        self._mask_ignore: frozenset[Path] = frozenset()
         self._mask = np.zeros((0, 0), dtype=bool)
         self._mover_of = np.zeros(0, dtype=int)
         self._candidates = RowCandidates(scene, self.bodies, witnesses=self.WITNESSES)
@@ -155,7 +156,9 @@ class CollisionAvoidance:
         more than 1 mm apart on a body), carried with the bodies, at their separation
         along the carried normal: where the closest feature switches back and forth, as
         when a finger's face slides parallel to a drawer's bottom and the witness jumps
-        between its corners, every corner stays constrained. The nearest rows fill
+        between its corners, every corner stays constrained; and rows for the robot
+        side's vertices near the plane through the other side's witness point (see
+        :class:`~kineverse.motion._avoidance_rows.RowCandidates`). The nearest rows fill
         :attr:`max_rows`."""
         found = self.scene.pair_arrays(
             self.query_distance,
@@ -205,7 +208,7 @@ class CollisionAvoidance:
     @property
     def pairs(self) -> list[Any]:
         """The pairs of the last :meth:`parameter_values` call (nearest first, at most
-        :attr:`max_rows`) as the scene's closest points."""
+        :attr:`max_rows`) as the scene's closest points (queried when read)."""
         last = self._last
         if last is None:
             return []
@@ -222,15 +225,15 @@ class CollisionAvoidance:
     def _relevant_mask(self, paths: list[Path]) -> np.ndarray:
         """Which body pairs (by the scene's body indices) get rows: one body of
         :attr:`bodies` and one of :attr:`others`, neither ignored."""
-        key = (id(paths), frozenset(self.ignore))
-        if self._mask_key != key:
+        ignore = frozenset(self.ignore)
+        if self._mask_paths is not paths or self._mask_ignore != ignore:
             mine = np.array([p in self.bodies for p in paths])
             others = np.array([p in self.others for p in paths])
             ok = ~np.array([p in self.ignore for p in paths])
             mask = (mine[:, None] & others[None, :]) | (others[:, None] & mine[None, :])
             self._mask = mask & ok[:, None] & ok[None, :]
             self._mover_of = np.array([self._mover_index.get(p, -1) for p in paths], dtype=int)
-            self._mask_key = key
+            self._mask_paths, self._mask_ignore = paths, ignore
         return self._mask
 
 

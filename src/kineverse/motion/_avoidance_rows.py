@@ -17,7 +17,7 @@ class RowCandidates:
     """Row candidates for the pairs of one cycle (see :meth:`__call__`).
 
     Args:
-        scene: the collision scene (its ``vertices(body)`` and ``pose(body)``).
+        scene: the collision scene (its ``vertices(body)``).
         bodies: the robot bodies (the side whose vertices get rows).
         witnesses: how many witness point pairs per body pair (the current one and the
             most recent other ones).
