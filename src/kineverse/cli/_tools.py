@@ -140,7 +140,7 @@ def add_commands(commands: Any) -> None:
     echo = commands.add_parser(
         "echo-frames",
         help="print the published frame poses (like ros2 topic echo /tf)",
-        description="Print published frames as JSON lines {\"version\": V, \"frames\": "
+        description='Print published frames as JSON lines {"version": V, "frames": '
         "{frame: [x, y, z, qx, qy, qz, qw]}} (T_world_frame; V: the model version they were "
         "computed from), one line per message.",
     )
