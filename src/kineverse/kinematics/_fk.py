@@ -74,8 +74,7 @@ class ForwardKinematics:
                     else ""
                 )
                 raise KineverseError(
-                    f"{key!r} is not a DoF of {self.root}{why}; DoFs: "
-                    f"{', '.join(self.dof_names())}"
+                    f"{key!r} is not a DoF of {self.root}{why}; DoFs: {', '.join(self.dof_names())}"
                 )
             q[index[sym]] = value
         return q
