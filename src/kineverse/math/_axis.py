@@ -27,7 +27,6 @@ from ._expr import Expr, Nodes, _make, _unwrap
 __all__ = ["axis_factors", "axis_transforms"]
 
 ROTATION, TRANSLATION = "rotation", "translation"
-_ONES = ca.DM.ones(4, 4)
 _MOTIONS: dict[tuple[str, float, float, float], np.ndarray] = {}
 
 
@@ -82,13 +81,17 @@ def axis_transforms(kind: str, factors: Sequence[np.ndarray], angles: Sequence[A
     else:
         terms = [ca.SX.unary(ca.OP_COS, theta), ca.SX.unary(ca.OP_SIN, theta)]
     k = len(terms) + 1
-    # (4, n·4k) → per term t the (4, 4n) matrix [K_t of joint 0, K_t of joint 1, ...]
-    stacked = np.asarray(factors, dtype=float).reshape(n, 4, k, 4).transpose(2, 1, 0, 3)
-    blocks = stacked.reshape(k, 4, 4 * n)
-    total = ca.SX(ca.DM(blocks[0]))
-    for term, block in zip(terms, blocks[1:], strict=True):
-        spread = term if n == 1 else ca.kron(term.T, _ONES)  # θ_i over the columns of T_i
-        factor = ca.SX(ca.sparsify(ca.DM(block)))  # only the entries that move
-        total = ca.SX.binary(ca.OP_ADD, total, ca.SX.binary(ca.OP_MUL, factor, spread))
+    # per factor K_t the (4, 4n) matrix [K_t of joint 0, K_t of joint 1, ...] in CasADi's
+    # column-major order (entry = 16·joint + 4·column + row)
+    flat = np.asarray(factors, dtype=float).reshape(n, 4, k, 4).transpose(2, 0, 3, 1)
+    flat = flat.reshape(k, 16 * n)
+    total = ca.SX(ca.DM(ca.Sparsity.dense(4, 4 * n), flat[0]))
+    for term, values in zip(terms, flat[1:], strict=True):
+        moving = np.flatnonzero(values)  # only the entries that move: (K0 + K1·cos) + K2·sin
+        if len(moving):
+            where = moving.tolist()
+            spread = term[(moving // 16).tolist(), 0]  # θ of each moving entry's joint
+            product = ca.SX.binary(ca.OP_MUL, ca.SX(ca.DM(values[moving])), spread)
+            total.nz[where] = ca.SX.binary(ca.OP_ADD, total.nz[where], product)
     parts = [total] if n == 1 else ca.horzsplit(total, 4)
     return [_make(sx, table) for sx, table in zip(parts, nodes, strict=True)]

@@ -104,13 +104,23 @@ class Encoder:
 def gc_paused() -> Iterator[None]:
     """Pause the cyclic garbage collector while a large document is decoded: building
     thousands of small acyclic objects otherwise triggers full collections that cost a
-    third of the decoding time."""
+    third of the decoding time.
+
+    At the end the young objects join the oldest generation (``gc.freeze()`` then
+    ``gc.unfreeze()``, two list splices) instead of being scanned at once by the collection
+    that re-enabling would trigger (a 10k-link URDF: 600k objects, ~10% of its load
+    time); the next full collection scans them as usual. Skipped while the process keeps
+    frozen objects of its own (``gc.get_freeze_count()``), which unfreezing would release.
+    """
     was_enabled = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
         if was_enabled:
+            if not gc.get_freeze_count():
+                gc.freeze()
+                gc.unfreeze()
             gc.enable()
 
 

@@ -108,6 +108,7 @@ class _Entry:
 
 
 _SIMPLE = (int, str, bool, type(None))
+_NO_CHECK = Operation.check  # the default precondition: none
 #: Every CHECKPOINT-th state is kept (and the last); the others are rebuilt from the one
 #: before by re-applying recorded writes when a change starts there. Between checkpoints
 #: writes mutate the containers they copied themselves, so a batch of n sibling writes
@@ -277,7 +278,7 @@ class History:
         for position, (tag, op) in enumerate(seq[k:], start=k):
             if deadline is not None and time.monotonic() > deadline:
                 _overdue(f"after {position - k} of its {len(seq) - k} operations", tag)
-            entry = self._reuse(records.get(tag), op, state)
+            entry = self._reuse(records.get(tag), op, state) if records else None
             if entry is None:
                 entry = self._run(tag, op, state)
                 rerun.append(tag)
@@ -299,7 +300,7 @@ class History:
         candidates = {p for e in old_entries[k:] for p in e.outputs}
         candidates.update(p for e in entries[k:] for p in e.outputs)
         ran.update(p for e in old_entries[k:] if e.tag not in tags for p in e.outputs)
-        above = {q[:i] for q in ran for i in range(len(q) + 1)}  # ran paths and ancestors
+        above: set[Any] = set()  # ran paths and their ancestors, made when first needed
         changed = {p for p in candidates if not self._unchanged(p, old_final, ran, above)}
         # the first k positions are the same (tag, op) before and after
         return changed, _operation_events(old_seq[k:], seq[k:])
@@ -311,6 +312,10 @@ class History:
         old, new = lookup(old_final, path), lookup(self.state, path)
         if _same(old, new):
             return True
+        if old is MISSING or new is MISSING:  # created or removed (a URDF's every path)
+            return False
+        if not above:
+            above.update(q[:i] for q in ran for i in range(len(q) + 1))
         touched = path in above or any(path[:i] in ran for i in range(len(path)))
         return not touched and _same_tree(old, new)
 
@@ -352,7 +357,7 @@ class History:
                 )
             values.append(value)
         try:
-            outputs = op.run(dict(zip(reads, values, strict=True)))
+            outputs = op.run(dict(zip(reads, values, strict=True)) if reads else {})
         except KineverseError as exc:
             raise HistoryError(
                 f"operation {tag!r} ({type(op).__name__}) failed: {exc}", tag=tag, cause=exc
@@ -363,7 +368,14 @@ class History:
                 tag=tag,
                 cause=exc,
             ) from exc
-        if not isinstance(outputs, dict) or outputs.keys() != set(op.writes()):
+        writes = op.writes()
+        if not (
+            isinstance(outputs, dict)
+            and (
+                (len(writes) == 1 and len(outputs) == 1 and writes[0] in outputs)
+                or outputs.keys() == set(writes)
+            )
+        ):
             raise HistoryError(
                 f"operation {tag!r} ({type(op).__name__}) must write exactly "
                 f"{sorted(map(str, op.writes()))}, it returned "
@@ -377,10 +389,13 @@ class History:
         def at(path: Path) -> Any:
             return lookup(state, path)
 
-        try:
-            entry.op.check(at)
-        except OperationError as exc:
-            raise HistoryError(f"operation {entry.tag!r}: {exc}", tag=entry.tag, cause=exc) from exc
+        if type(entry.op).check is not _NO_CHECK:
+            try:
+                entry.op.check(at)
+            except OperationError as exc:
+                raise HistoryError(
+                    f"operation {entry.tag!r}: {exc}", tag=entry.tag, cause=exc
+                ) from exc
         for path, value in entry.outputs.items():
             try:
                 state = set_owned(state, path, value, owned)

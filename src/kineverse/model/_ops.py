@@ -31,6 +31,11 @@ class Set(Operation):
     def compute(self) -> Any:
         return self.value
 
+    def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
+        if type(self) in _PLAIN:  # nothing to read (URDF loading creates 20k values)
+            return {self.path: self.value}  # type: ignore[dict-item]
+        return super().run(inputs)
+
 
 @operation_type
 @dataclass(frozen=True)
@@ -38,8 +43,11 @@ class Create(Set):
     """Create ``value`` at ``path``; the path must not exist yet at this point."""
 
     def check(self, lookup: Callable[[Path], Any]) -> None:
-        if lookup(Path(self.path)) is not MISSING:
+        if lookup(self.path) is not MISSING:  # type: ignore[arg-type]
             raise OperationError(f"cannot create {self.path}: it already exists")
+
+
+_PLAIN = (Set, Create)
 
 
 @operation_type
