@@ -3,6 +3,7 @@ objects. All are frozen dataclasses registered for persistence."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,9 +28,14 @@ __all__ = [
 ]
 
 
+_HUGE = 2**1024  # above every finite float; an int beyond it would overflow as a float
+
+
 def _positive(owner: str, **values: float) -> None:
     for name, value in values.items():
-        if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+        if not (type(value) is float and 0.0 < value < math.inf) and not (
+            isinstance(value, (int, float)) and 0 < value < _HUGE
+        ):
             raise GeometryError(f"{owner}: {name} must be a positive number, got {value!r}")
 
 
@@ -44,8 +50,10 @@ class Box(Geometry):
     size: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "size", tuple(float(v) for v in self.size))
-        _positive("box", **dict(zip("xyz", self.size, strict=True)))
+        size = tuple(float(v) for v in self.size)
+        object.__setattr__(self, "size", size)
+        if len(size) != 3 or not all(0.0 < v < math.inf for v in size):
+            _positive("box", **dict(zip("xyz", size, strict=True)))
 
 
 @dataclass(frozen=True)

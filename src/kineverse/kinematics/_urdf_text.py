@@ -19,8 +19,11 @@ from ..errors import UrdfError
 
 __all__ = ["floats", "is_file", "number", "origin", "read_urdf_text", "xml_text"]
 
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+# ASCII digits only (``\d`` would take '١٢' for 12) and XML's white space
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_XML_SPACE = " \t\r\n"
 _DECLARATION = re.compile(r"""<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']""")
+_FORMS: dict[int, re.Pattern[str]] = {}  # n numbers separated by white space
 _EYE = np.eye(4)
 _UTF8 = {"utf-8", "utf8", "us-ascii", "ascii"}  # ASCII is a subset of UTF-8
 
@@ -33,9 +36,12 @@ def floats(
         if default is None:
             raise UrdfError(f"{where}: missing", element=where)
         return default
-    parts = text.split()
-    if len(parts) == n and all(map(_NUMBER.fullmatch, parts)):
-        values = tuple(map(float, parts))
+    form = _FORMS.get(n)
+    if form is None:
+        num, space = _NUMBER.pattern, "[ \t\r\n]"
+        form = _FORMS[n] = re.compile(f"{space}*{num}(?:{space}+{num}){{{n - 1}}}{space}*")
+    if form.fullmatch(text):  # one match for all n numbers (a URDF has ~8 lists per link)
+        values = tuple(map(float, text.split()))
         if all(map(math.isfinite, values)):
             return values
     raise UrdfError(f"{where}: {text[:80]!r} is not {n} finite number(s)", element=where)
@@ -46,7 +52,7 @@ def number(el: ET.Element | None, attr: str, where: str) -> float | None:
     text = None if el is None else el.get(attr)
     if text is None:
         return None
-    if _NUMBER.fullmatch(text.strip()):
+    if _NUMBER.fullmatch(text.strip(_XML_SPACE)):
         value = float(text)
         if math.isfinite(value):
             return value

@@ -317,10 +317,10 @@ class Expr:
         return _binary(ca.power, "raise to the power of", other, self)
 
     def __matmul__(self, other: ExprLike) -> Expr:
-        return _binary(ca.mtimes, "matrix-multiply", self, _column(other))
+        return _binary(_mtimes, "matrix-multiply", self, _column(other))
 
     def __rmatmul__(self, other: ExprLike) -> Expr:
-        return _binary(ca.mtimes, "matrix-multiply", other, self)
+        return _binary(_mtimes, "matrix-multiply", other, self)
 
     def __neg__(self) -> Expr:
         return _make(-self.sx, self.nodes)
@@ -365,6 +365,26 @@ class Expr:
         from ._serialize import to_json
 
         return to_json(self) == to_json(as_expr(other))
+
+
+def _mtimes(a: Any, b: Any) -> Any:
+    """``ca.mtimes(a, b)``; for two dense SX matrices as ``ca.mac(a, b, zeros)``, which is
+    what mtimes computes then (the same graph) without its overload dispatch (~10 µs of a
+    4×4 product's ~35: URDF loading multiplies one per link)."""
+    if type(a) is ca.SX and type(b) is ca.SX:
+        rows, inner = a.shape
+        if inner == b.size1() and rows > 1 and inner > 1 and a.is_dense() and b.is_dense():
+            cols = b.size2()
+            zeros = _ZEROS.get((rows, cols))
+            if zeros is None:
+                zeros = ca.SX.zeros(rows, cols)
+                if len(_ZEROS) < 64:
+                    _ZEROS[(rows, cols)] = zeros
+            return ca.mac(a, b, zeros)
+    return ca.mtimes(a, b)
+
+
+_ZEROS: dict[tuple[int, int], ca.SX] = {}  # never mutated: mac copies its third operand
 
 
 def _column(value: Any) -> Any:

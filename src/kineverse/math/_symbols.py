@@ -47,7 +47,7 @@ def dof_name(path: str | Sequence[str]) -> str:
         SymbolError: for an empty path, empty parts, or parts containing ``/`` or whitespace.
     """
     parts = path.split("/") if isinstance(path, str) else [str(p) for p in path]
-    if not parts or not all(parts) or any("/" in p or _SPACE.search(p) for p in parts):
+    if not parts or not all(parts) or any("/" in p for p in parts) or _SPACE.search("".join(parts)):
         raise SymbolError(
             f"invalid DoF path {path!r}: it needs one or more non-empty parts without '/' "
             "or whitespace, e.g. 'pr2/joints/torso_lift'"
@@ -75,24 +75,7 @@ class Symbol(Expr):
             found = _by_key.get((dof, cls.ORDER))
             if found is not None:
                 return found
-        dof = dof_name(dof)
-        key = (dof, cls.ORDER)
-        found = _by_key.get(key)
-        if found is not None:
-            return found
-        with _lock:
-            found = _by_key.get(key)
-            if found is None:
-                found = object.__new__(cls)
-                found.dof = dof
-                found.order = cls.ORDER
-                found.name = f"{dof}__{ORDER_NAMES[cls.ORDER]}"
-                found.sx = ca.SX.sym(found.name)
-                found.nodes = None
-                found._cache = None
-                _by_key[key] = found
-                _by_hash[found.sx.element_hash()] = found
-            return found
+        return _made(cls, dof_name(dof))
 
     def __init__(self, dof: str | Sequence[str]) -> None:  # state is set in __new__
         pass
@@ -126,20 +109,41 @@ class Symbol(Expr):
         if self.order + 1 >= len(ORDER_NAMES):
             raise SymbolError(f"{self.name}: there is no derivative beyond snap")
         found = _by_key.get((self.dof, self.order + 1))  # dof is normalised already
-        return found if found is not None else Symbol.of(self.dof, self.order + 1)
+        return found if found is not None else _made(_ORDER_CLASSES[self.order + 1], self.dof)
 
     def integral(self) -> Symbol:
         """The symbol one order down (velocity → position ...)."""
         if self.order == 0:
             raise SymbolError(f"{self.name}: there is no integral below position")
         found = _by_key.get((self.dof, self.order - 1))  # dof is normalised already
-        return found if found is not None else Symbol.of(self.dof, self.order - 1)
+        return found if found is not None else _made(_ORDER_CLASSES[self.order - 1], self.dof)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.dof!r})"
 
     def __str__(self) -> str:
         return self.name
+
+
+def _made(cls: type[Symbol], dof: str) -> Symbol:
+    """The symbol of class ``cls`` for the valid DoF name ``dof``, made once."""
+    key = (dof, cls.ORDER)
+    found = _by_key.get(key)
+    if found is not None:
+        return found
+    with _lock:
+        found = _by_key.get(key)
+        if found is None:
+            found = object.__new__(cls)
+            found.dof = dof
+            found.order = cls.ORDER
+            found.name = f"{dof}__{ORDER_NAMES[cls.ORDER]}"
+            found.sx = ca.SX.sym(found.name)
+            found.nodes = None
+            found._cache = None
+            _by_key[key] = found
+            _by_hash[found.sx.element_hash()] = found
+        return found
 
 
 class Position(Symbol):

@@ -283,13 +283,14 @@ class History:
                 entry = self._run(tag, op, state)
                 rerun.append(tag)
                 ran.update(entry.outputs)
-                if any(p in owned for p in entry.reads):
+                if entry.reads and any(p in owned for p in entry.reads):
                     owned.clear()  # it holds a container we would mutate: freeze them all
             state = self._apply(entry, state, owned)
             entries.append(entry)
-            keep = (position + 1) % CHECKPOINT == 0 or position == last
-            states.append(state if keep else None)
-            if keep:
+            if (position + 1) % CHECKPOINT and position != last:
+                states.append(None)
+            else:  # kept
+                states.append(state)
                 owned.clear()
         if states and states[-1] is None:  # the sequence was cut: its new end is kept
             states[-1] = state
@@ -301,23 +302,10 @@ class History:
         candidates.update(p for e in entries[k:] for p in e.outputs)
         ran.update(p for e in old_entries[k:] if e.tag not in tags for p in e.outputs)
         above: set[Any] = set()  # ran paths and their ancestors, made when first needed
-        changed = {p for p in candidates if not self._unchanged(p, old_final, ran, above)}
+        new_final = self.state
+        changed = {p for p in candidates if not _unchanged(p, old_final, new_final, ran, above)}
         # the first k positions are the same (tag, op) before and after
         return changed, _operation_events(old_seq[k:], seq[k:])
-
-    def _unchanged(self, path: Path, old_final: Any, ran: set[Path], above: set[Any]) -> bool:
-        """The value at ``path`` is the same: identical, or — where no re-run or removed
-        operation wrote at, above or below it — equal after re-applied writes copied its
-        containers (an upstream change re-applying ``g/h`` unchanged does not change ``g``)."""
-        old, new = lookup(old_final, path), lookup(self.state, path)
-        if _same(old, new):
-            return True
-        if old is MISSING or new is MISSING:  # created or removed (a URDF's every path)
-            return False
-        if not above:
-            above.update(q[:i] for q in ran for i in range(len(q) + 1))
-        touched = path in above or any(path[:i] in ran for i in range(len(path)))
-        return not touched and _same_tree(old, new)
 
     def _state_at(self, position: int, owned: dict[tuple, Any]) -> Any:
         """The state after ``position`` (−1: empty): kept, or rebuilt from the kept one
@@ -386,10 +374,11 @@ class History:
 
     @staticmethod
     def _apply(entry: _Entry, state: Any, owned: dict[tuple, Any]) -> Any:
-        def at(path: Path) -> Any:
-            return lookup(state, path)
-
         if type(entry.op).check is not _NO_CHECK:
+
+            def at(path: Path) -> Any:
+                return lookup(state, path)
+
             try:
                 entry.op.check(at)
             except OperationError as exc:
@@ -407,6 +396,25 @@ class History:
                     cause=exc,
                 ) from exc
         return state
+
+
+def _unchanged(path: Path, old_final: Any, new_final: Any, ran: set[Path], above: set[Any]) -> bool:
+    """The value at ``path`` is the same: identical, or — where no re-run or removed
+    operation wrote at, above or below it — equal after re-applied writes copied its
+    containers (an upstream change re-applying ``g/h`` unchanged does not change ``g``).
+    ``above``: the ran paths and their ancestors, filled when first needed."""
+    old = lookup(old_final, path)
+    if old is MISSING:  # created (a URDF's every path), unless removed again
+        return lookup(new_final, path) is MISSING
+    new = lookup(new_final, path)
+    if _same(old, new):
+        return True
+    if new is MISSING:
+        return False
+    if not above:
+        above.update(q[:i] for q in ran for i in range(len(q) + 1))
+    touched = path in above or any(path[:i] in ran for i in range(len(path)))
+    return not touched and _same_tree(old, new)
 
 
 def _overdue(when: str, before: Any) -> None:

@@ -31,8 +31,16 @@ class Set(Operation):
     def compute(self) -> Any:
         return self.value
 
+    # Set and Create read nothing and write ``path`` (URDF loading creates 20k values):
+    # answered without the generic field analysis; subclasses may add fields
+    def reads(self) -> tuple[Path, ...]:
+        return () if type(self) in _PLAIN else super().reads()
+
+    def writes(self) -> tuple[Path, ...]:
+        return (self.path,) if type(self) in _PLAIN else super().writes()  # type: ignore[return-value]
+
     def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
-        if type(self) in _PLAIN:  # nothing to read (URDF loading creates 20k values)
+        if type(self) in _PLAIN:
             return {self.path: self.value}  # type: ignore[dict-item]
         return super().run(inputs)
 
