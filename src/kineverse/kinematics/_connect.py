@@ -59,8 +59,9 @@ class Connect(Operation):
         return self._paths[1]  # type: ignore[attr-defined]
 
     def run(self, inputs: Mapping[Path, Any]) -> dict[Path, Any]:
-        joint, parent_pose, child = (inputs[p] for p in self.reads())
-        parent, child_path = Path(self.parent), Path(self.child)
+        joint_path, pose_path, child_path = self.reads()
+        joint, parent_pose, child = inputs[joint_path], inputs[pose_path], inputs[child_path]
+        parent = self.parent
         if not isinstance(joint, Joint):
             raise OperationError(f"{self.joint} holds a {type(joint).__name__}, not a joint")
         if not isinstance(child, Frame):
@@ -82,13 +83,12 @@ def _placed(frame: Frame, **fields: Any) -> Frame:
     """``dataclasses.replace(frame, **fields)``, without its per-call field analysis for
     the frame types that have no ``__post_init__`` (URDF loading places every link)."""
     cls = type(frame)
-    if hasattr(cls, "__post_init__") or not hasattr(frame, "__dict__"):
-        return dataclasses.replace(frame, **fields)
     names = _FIELDS.get(cls)
     if names is None:
         every = dataclasses.fields(cls)
-        names = _FIELDS[cls] = tuple(f.name for f in every) if all(f.init for f in every) else ()
-    if not names:
+        plain = all(f.init for f in every) and not hasattr(cls, "__post_init__")
+        names = _FIELDS[cls] = tuple(f.name for f in every) if plain else ()
+    if not names or not hasattr(frame, "__dict__"):
         return dataclasses.replace(frame, **fields)
     new = object.__new__(cls)
     new.__dict__.update({n: fields[n] if n in fields else getattr(frame, n) for n in names})

@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import math as km
 from ..errors import ShapeError
+from ..math._expr import as_expr
 from ._path import Path
 from ._registry import DEFAULT_REGISTRY
 from ._tree import find_instances
@@ -34,9 +35,8 @@ class Constraint:
     expr: km.ExprLike
 
     def __post_init__(self) -> None:
-        for name in ("lower", "upper", "expr"):
-            raw = getattr(self, name)
-            value = km.as_expr(raw)
+        for name, raw in (("lower", self.lower), ("upper", self.upper), ("expr", self.expr)):
+            value = as_expr(raw)
             if type(raw) is not float and not isinstance(raw, km.Symbol) and value.sx.numel() != 1:
                 raise ShapeError(f"constraint {name} must be a scalar, got {value.shape}")
             object.__setattr__(self, name, value)
