@@ -60,6 +60,12 @@ WRONG = [
     ('<axis xyz="0 0 1"/>', '<axis xyz="1e308 1e308 1e308"/>', None),  # fine: normalised
     ('<axis xyz="0 0 1"/>', '<axis xyz="1e-320 0 0"/>', r"joint 'j1' <axis xyz>"),
     ('<mass value="1"/>', '<mass value="infinity"/>', r"link 'a' <inertial> <mass> value"),
+    # digits other than ASCII ones were read as numbers ('١' is 1 to Python's float)
+    ('<mass value="1"/>', '<mass value="\u0661"/>', r"link 'a' <inertial> <mass> value"),
+    ('<axis xyz="0 0 1"/>', '<axis xyz="0 0 \uff11"/>', r"joint 'j1' <axis xyz>"),
+    # only XML's white space separates numbers (not a no-break or an em space)
+    ('<axis xyz="0 0 1"/>', '<axis xyz="0\u00a00 1"/>', r"joint 'j1' <axis xyz>"),
+    ('<axis xyz="0 0 1"/>', '<axis xyz="0 0 1\u2003"/>', r"joint 'j1' <axis xyz>"),
 ]
 
 
