@@ -100,3 +100,85 @@ def test_a_mirror_finds_meshes_in_the_packages_it_is_given(net, tmp_path):  # no
     assert Path("part") in {Path(p) for p in seeing.model.paths(depth=1)}
     for client in (blind, seeing, writer):
         client.close()
+
+
+BOT = """<robot name="bot"><link name="base_link"><collision><geometry>
+  <mesh filename="package://integ_pkg/meshes/part.stl"/></geometry></collision></link></robot>"""
+
+
+def served_bot(tmp_path, writer):
+    """``bot`` (its collision mesh in package integ_pkg at ``tmp_path``) on the server."""
+    from kineverse.kinematics import Frame, load_urdf
+    from kineverse.model import Model
+
+    meshes = tmp_path / "integ_pkg" / "meshes"
+    meshes.mkdir(parents=True)
+    (meshes / "part.stl").write_bytes(
+        (assets.path("kineverse") / "meshes/suzanne.stl").read_bytes()
+    )
+    model = Model()
+    model.append("create world", Create("world", Frame()))
+    load_urdf(model, BOT, packages={"integ_pkg": str(tmp_path / "integ_pkg")})
+    writer.submit([Append(t, op) for t, op in model.operations])
+    return str(meshes / "part.stl")
+
+
+def test_the_simulator_mirror_finds_meshes_in_the_packages_it_is_given(served_world, tmp_path):
+    pytest.importorskip("mujoco")
+    from kineverse.sim import SimulatorNode
+
+    session, writer = served_world
+    local = served_bot(tmp_path, writer)
+    node = SimulatorNode(session, "test", robot="bot", camera="base_link", realtime_factor=0.0,
+                         packages={"integ_pkg": str(tmp_path / "integ_pkg")})  # fmt: skip
+    try:
+        assert node.mirror.meshes.refused == []
+        assert filenames(node.mirror.model.get("bot/links/base_link")) == [local]
+        assert node.sim.scene.assets and not node.sim.scene.skipped_meshes  # in MuJoCo
+    finally:
+        node.close()
+    with pytest.warns(RuntimeWarning, match="unknown here"):  # no --package: not found
+        node = SimulatorNode(session, "test", robot="bot", camera="base_link", realtime_factor=0.0)
+    try:
+        assert len(node.mirror.meshes.refused) == 1
+        assert filenames(node.mirror.model.get("bot/links/base_link")) == [""]
+    finally:
+        node.close()
+
+
+def test_kineverse_sim_passes_package_to_its_mirror(tmp_path):
+    """The command line: ``kineverse sim --package NAME=DIR`` (real processes)."""
+    pytest.importorskip("mujoco")
+    import subprocess
+    import sys
+
+    from kineverse.network import free_endpoint, open_session
+    from test_network_processes import serve, stop
+
+    endpoint = free_endpoint()
+    server = serve(endpoint, "simpkg")
+    session = open_session(connect=[endpoint])
+    try:
+        assert "serving" in server.stdout.readline()
+        writer = OperationsClient(session, "simpkg", timeout=20.0)
+        served_bot(tmp_path, writer)
+        command = [sys.executable, "-m", "kineverse", "sim", "--world", "simpkg",
+                   "--connect", endpoint, "--robot", "bot", "--camera", "base_link",
+                   "--duration", "0.1", "--realtime-factor", "0"]  # fmt: skip
+        runs = {}
+        for extra in ([], ["--package", f"integ_pkg={tmp_path / 'integ_pkg'}"]):
+            runs[bool(extra)] = subprocess.run(
+                command + extra, capture_output=True, text=True, timeout=120
+            )
+        for run in runs.values():
+            assert run.returncode == 0, run.stderr
+        assert "integ_pkg" in runs[False].stderr and "unknown here" in runs[False].stderr
+        assert "unknown here" not in runs[True].stderr and "dropped" not in runs[True].stderr
+        bad = subprocess.run([*command, "--package", "integ_pkg=/no/such/dir"],
+                             capture_output=True, text=True, timeout=120)  # fmt: skip
+        assert bad.returncode != 0 and "not a directory" in bad.stderr
+        assert "Traceback" not in bad.stderr
+        writer.close()
+    finally:
+        session.close()
+        stop(server)

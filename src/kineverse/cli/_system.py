@@ -69,9 +69,11 @@ def _stop_on_signal(stop: Any) -> None:
 def run_sim(args: argparse.Namespace) -> int:
     from ..sim import SimulatorNode, local_model, parse_local_object, parse_opening
     from ..sim._types import SetupError
+    from ._urdf import _packages
 
     openings = [parse_opening(o) for o in args.open or ()]
     local = [parse_local_object(o) for o in args.local_object or ()]
+    packages = _packages(args.package)
     session, node = _node(
         args,
         lambda session: SimulatorNode(
@@ -94,7 +96,8 @@ def run_sim(args: argparse.Namespace) -> int:
             damping=args.damping,
             part_mass=args.part_mass,
             follow=not args.no_follow,
-            local=local_model(local) if local else None,
+            local=local_model(local, packages) if local else None,
+            packages=packages,
         ),
         fatal=(SetupError,),
     )
@@ -231,6 +234,10 @@ def _add_sim(commands: Any) -> None:
     p.add_argument("--no-follow", action="store_true",
                    help="keep the scene built at the start (default: objects uploaded, changed "
                    "or removed on the server are rebuilt into the running scene)")  # fmt: skip
+    p.add_argument("--package", action="append", default=[], metavar="NAME=DIR",
+                   help="where package://NAME/ points on this machine (repeatable): the "
+                   "received models' meshes are resolved only there, in ROS_PACKAGE_PATH "
+                   "and in the packages shipped with Kineverse")  # fmt: skip
     p.add_argument("--record", default=None, metavar="DIR", help="render PNG frames into DIR")
     p.add_argument(
         "--record-interval",

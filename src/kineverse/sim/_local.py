@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import re
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
@@ -62,15 +62,16 @@ def parse_local_object(text: str) -> LocalObject:
     return LocalObject(file, m["prefix"] or FilePath(file).stem, *(pose or (0.0, 0.0, 0.0)))
 
 
-def local_model(objects: Sequence[LocalObject]) -> Model:
-    """A model of ``objects`` (with a ``world`` frame), each loaded from its URDF and its
-    root fixed to the world at its pose (joint ``<prefix>/joints/place``)."""
+def local_model(objects: Sequence[LocalObject], packages: Mapping[str, str] | None = None) -> Model:
+    """A model of ``objects`` (with a ``world`` frame), each loaded from its URDF (its
+    ``package://`` meshes found in ``packages`` first) and its root fixed to the world at
+    its pose (joint ``<prefix>/joints/place``)."""
     model = Model()
     model.append("create world", Create("world", Frame()))
     for o in objects:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. visual meshes missing
-            prefix = load_urdf(model, o.file, prefix=o.prefix)
+            prefix = load_urdf(model, o.file, prefix=o.prefix, packages=packages)
         root = prefix / "links" / model.get(prefix).root
         place = FixedJoint(str(prefix / "joints" / "place"), Path("world"), root, origin=o.pose)
         insert_joint(model, place.name, place, after=f"create {root}")

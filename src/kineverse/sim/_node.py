@@ -53,7 +53,10 @@ class SimulatorNode:
     simulate is left out with a warning. Each rebuild is announced on ``…/sim/status``
     (``"event": "rebuilt"``) and kept in :attr:`rebuilds`. ``local``: a model of objects
     only the simulator knows (simulated, observed, never sent to the server; they shadow
-    served objects of the same path).
+    served objects of the same path). ``packages`` (``{name: directory}``): where this
+    machine keeps the packages the received models' mesh URIs name; the mirror resolves
+    meshes only inside them, ``ROS_PACKAGE_PATH`` and the shipped packages (see
+    :class:`~kineverse.network.OperationsClient`).
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class SimulatorNode:
         timeout: float = 10.0,
         follow: bool = True,
         local: Model | None = None,
+        packages: Mapping[str, str] | None = None,
         fov: float = np.radians(54.0),
         near: float = 0.4,
         far: float = 6.0,
@@ -93,7 +97,9 @@ class SimulatorNode:
         self.max_lag = None if max_lag is None else float(max_lag)
         self.clock_slip = 0.0  # wall s the clock slipped (stalls not caught up)
         self.slips = 0
-        self.mirror = OperationsClient(session, world, timeout=max(timeout, 10.0))
+        self.mirror = OperationsClient(
+            session, world, timeout=max(timeout, 10.0), packages=packages
+        )
         self.local = local
         self._objects = None if objects is None else [Path(o) for o in objects]
         try:
