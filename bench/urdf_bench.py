@@ -9,10 +9,12 @@ largest sizes (1 = linear). Each time is given as wall clock (``*_s``) and as th
 CPU time (``*_cpu_s``): on a shared machine the wall clock mostly measures the other
 processes. ``--varied`` draws every joint's origin, axis and limits at random (seeded), so
 that nothing is shared between joints; ``--chain`` adds one chain (branching 1) of the
-largest size. Pinocchio runs in a child process (it overflows its stack on deep chains:
-then ``pinocchio_error``). ``load_average`` is the 1-minute load when the run ended.
+largest size; ``--mimic`` makes every joint after the first mimic the one before it (a
+mimic chain as long as the robot, which resolving joint by joint made quadratic).
+Pinocchio runs in a child process (it overflows its stack on deep chains: then
+``pinocchio_error``). ``load_average`` is the 1-minute load when the run ended.
 
-    python bench/urdf_bench.py --json [--sizes 1000 3778 10000] [--varied] [--chain]
+    python bench/urdf_bench.py --json [--sizes 1000 3778 10000] [--varied] [--chain] [--mimic]
 """
 
 from __future__ import annotations
@@ -32,7 +34,9 @@ from kineverse.kinematics import load_urdf, parse_urdf
 from kineverse.model import Model
 
 
-def synthetic_urdf(links: int, branching: int = 3, varied: bool = False) -> str:
+def synthetic_urdf(
+    links: int, branching: int = 3, varied: bool = False, mimic: bool = False
+) -> str:
     rng = random.Random(17)
     out = ['<robot name="tree">', '<link name="l0"/>']
     for i in range(1, links):
@@ -51,7 +55,9 @@ def synthetic_urdf(links: int, branching: int = 3, varied: bool = False) -> str:
         out.append(
             f'<joint name="j{i}" type="revolute"><parent link="l{(i - 1) // branching}"/>'
             f'<child link="l{i}"/><origin {origin}/><axis xyz="{axis}"/>'
-            f'<limit lower="{lower:.6f}" upper="{upper:.6f}" effort="1" velocity="1"/></joint>'
+            f'<limit lower="{lower:.6f}" upper="{upper:.6f}" effort="1" velocity="1"/>'
+            + (f'<mimic joint="j{i - 1}"/>' if mimic and i > 1 else "")
+            + "</joint>"
         )
     out.append("</robot>")
     return "\n".join(out)
@@ -114,17 +120,19 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 3778, 10000])
     parser.add_argument("--varied", action="store_true", help="random origins, axes, limits")
     parser.add_argument("--chain", action="store_true", help="also a chain of the largest size")
+    parser.add_argument("--mimic", action="store_true", help="each joint mimics the one before")
     parser.add_argument("--json", action="store_true", help="print JSON (the only output)")
     args = parser.parse_args()
     rows = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for n in args.sizes:
-            rows[str(n)] = row(synthetic_urdf(n, varied=args.varied))
+            rows[str(n)] = row(synthetic_urdf(n, varied=args.varied, mimic=args.mimic))
         sizes = sorted(args.sizes)
-        result: dict[str, object] = {"varied": args.varied, "links": rows}
+        result: dict[str, object] = {"varied": args.varied, "mimic": args.mimic, "links": rows}
         if args.chain:
-            result["chain"] = {str(sizes[-1]): row(synthetic_urdf(sizes[-1], 1, args.varied))}
+            chain = synthetic_urdf(sizes[-1], 1, args.varied, args.mimic)
+            result["chain"] = {str(sizes[-1]): row(chain)}
     if len(sizes) >= 2:
         a, b = sizes[-2], sizes[-1]
         ka, kb = rows[str(a)]["kineverse"], rows[str(b)]["kineverse"]  # type: ignore[index]

@@ -134,6 +134,43 @@ def test_mimic_of_a_revolute_joint_still_works():
     assert m.get("m/joints/copy").mimic is not None
 
 
+def mimic_chain(n, multiplier="2", offset="0.5", cycle=False):
+    """Joints j1..j{n-1} on a star, each j{i} (i > 1) mimicking j{i-1}."""
+    out = ['<robot name="m"><link name="l0"/>']
+    for i in range(1, n):
+        target = f"j{n - 1}" if cycle and i == 1 else f"j{i - 1}" if i > 1 else None
+        mimic = (
+            ""
+            if target is None
+            else (f'<mimic joint="{target}" multiplier="{multiplier}" offset="{offset}"/>')
+        )
+        out.append(
+            f'<link name="l{i}"/><joint name="j{i}" type="revolute"><parent link="l0"/>'
+            f'<child link="l{i}"/><axis xyz="0 0 1"/>'
+            f'<limit lower="-1" upper="1" effort="1" velocity="1"/>{mimic}</joint>'
+        )
+    return "".join(out) + "</robot>"
+
+
+def test_mimic_chains_compose_to_the_independent_joint():
+    m = Model()
+    load_urdf(m, mimic_chain(5))  # j4 = 2·j3 + 0.5 = 2·(2·(2·j1 + 0.5) + 0.5) + 0.5
+    mimic = m.get("m/joints/j4").mimic
+    assert (mimic.joint, mimic.multiplier, mimic.offset) == ("m/joints/j1", 8.0, 3.5)
+    assert m.get("m/joints/j2").mimic.offset == 0.5
+
+
+def test_mimic_cycles_are_rejected():
+    loads_unchanged(mimic_chain(4, cycle=True), r"mimic joints form a cycle")
+
+
+def test_a_long_mimic_chain_loads():
+    """Each joint of a mimic chain is resolved once (it was O(n²): 8,000 links 12.7 s)."""
+    m = Model()
+    load_urdf(m, mimic_chain(3000, multiplier="1", offset="0"))
+    assert m.get("m/joints/j2999").mimic.joint == "m/joints/j1"
+
+
 # -- documents: encodings, BOMs and file names ---------------------------------------------------
 def test_a_string_with_a_bom_longer_than_a_file_name_is_read_as_xml():
     text = "\ufeff" + ROBOT
@@ -314,6 +351,13 @@ def test_the_urdf_benchmark_runs_on_small_settings():
     result = json.loads(out)
     assert set(result["links"]) == {"20", "40"} and "exponent" in result
     assert set(result["chain"]) == {"40"} and result["varied"] is True
+    out = subprocess.run(
+        [sys.executable, str(bench), "--json", "--sizes", "20", "40", "--mimic"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert json.loads(out)["mimic"] is True
     assert set(result["links"]["40"]) == {
         "bytes",
         "kineverse",

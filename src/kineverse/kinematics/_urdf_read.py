@@ -389,20 +389,26 @@ def parse_urdf(
     return UrdfRobot(name, roots[0], links, ordered)
 
 
-def _mimic_root(spec: _JointSpec, specs: dict[str, _JointSpec]) -> tuple[str, float, float]:
-    """Follow mimic chains to the independent joint: q = m·q_root + o."""
-    assert spec.mimic is not None
-    name, mult, off = spec.mimic
-    seen = {spec.name}
-    while specs[name].mimic is not None:
-        if name in seen:
-            raise UrdfError(
-                f"joint {spec.name!r}: mimic joints form a cycle", element=f"joint {spec.name!r}"
-            )
-        seen.add(name)
-        inner, m2, o2 = specs[name].mimic  # type: ignore[misc]
-        name, mult, off = inner, mult * m2, mult * o2 + off
-    return name, mult, off
+def _mimic_roots(specs: dict[str, _JointSpec]) -> dict[str, tuple[str, float, float]]:
+    """For every mimic joint, the independent joint at the end of its mimic chain and the
+    composed ``q = m·q_root + o``. Each joint is resolved once (a chain of n mimics: O(n),
+    not O(n²)); a joint's result composes its own factors with its target's."""
+    roots: dict[str, tuple[str, float, float]] = {}
+    for spec in specs.values():
+        chain, name = [], spec.name
+        while specs[name].mimic is not None and name not in roots:
+            if name in chain:
+                where = f"joint {name!r}"
+                raise UrdfError(f"{where}: mimic joints form a cycle", element=where)
+            chain.append(name)
+            name = specs[name].mimic[0]  # type: ignore[index]
+        for link in reversed(chain):
+            target, mult, off = specs[link].mimic  # type: ignore[misc]
+            if target in roots:  # q = mult·(m·q_root + o) + off
+                root, m, o = roots[target]
+                target, mult, off = root, mult * m, mult * o + off
+            roots[link] = (target, mult, off)
+    return roots
 
 
 def _link(prefix: Path, name: str) -> Path:
@@ -418,7 +424,10 @@ def _axis3(axis: tuple[float, ...]) -> tuple[float, float, float]:
 
 
 def _joint(
-    spec: _JointSpec, prefix: Path, specs: dict[str, _JointSpec], links: dict[str, Path]
+    spec: _JointSpec,
+    prefix: Path,
+    roots: dict[str, tuple[str, float, float]],
+    links: dict[str, Path],
 ) -> Joint:
     common: dict[str, Any] = {
         "name": str(_joint_path(prefix, spec.name)),
@@ -434,7 +443,7 @@ def _joint(
         return PlanarJoint(**common, axis=_axis3(spec.axis))
     mimic = None
     if spec.mimic is not None:
-        target, mult, off = _mimic_root(spec, specs)
+        target, mult, off = roots[spec.name]
         mimic = Mimic(str(_joint_path(prefix, target)), mult, off)
     cls = {"revolute": RevoluteJoint, "continuous": ContinuousJoint, "prismatic": PrismaticJoint}[
         spec.type
@@ -444,7 +453,7 @@ def _joint(
 
 def urdf_operations(robot: UrdfRobot, prefix: Path) -> list[Change]:
     """The tagged operations that build ``robot`` under ``prefix``."""
-    specs = {s.name: s for s in robot.joints}
+    roots = _mimic_roots({s.name: s for s in robot.joints})
     root = escape_part(robot.root) if robot.root else ""
     changes: list[Change] = [
         Append(f"create {prefix}", Create(prefix, ArticulatedObject(robot.name, root=root)))
@@ -462,7 +471,7 @@ def urdf_operations(robot: UrdfRobot, prefix: Path) -> list[Change]:
         child, joint_path = links[spec.child], _joint_path(prefix, spec.name)
         changes.append(Append(f"create {child}", Create(child, robot.links[spec.child])))
         try:
-            joint = _joint(spec, prefix, specs, links)
+            joint = _joint(spec, prefix, roots, links)
         except KineverseError as exc:  # the joint type's own validation
             where = f"joint {spec.name!r}"
             raise UrdfError(f"{where}: {exc}", element=where) from exc
