@@ -197,3 +197,30 @@ def test_an_update_larger_than_the_message_limit_makes_mirrors_resync(net):  # n
     assert wait_for(lambda: ops.model.version >= 1 and ops.version == server.model.version)
     for c in (ops, mirror, writer):
         c.close()
+
+
+def test_reads_naming_many_paths_or_unknown_symbols_stay_cheap(net):  # noqa: F811
+    """A history request naming 2,000 paths was O(paths × operations) (1,000 paths of a
+    2,000-operation model: 12 s); a constraints request made a symbol, living as long as
+    the server, for every name it listed."""
+    from kineverse.math import _symbols
+    from kineverse.model import SetConstraint
+
+    _, _, cs, _, _ = net
+    writer = OperationsClient(cs, "test", timeout=30.0)
+    q = __import__("kineverse.math").math.Position("robot/q")
+    writer.submit([Append("robot", Set("robot", {"limits": {}}))])
+    writer.submit([Append(f"v{i}", Set(f"v{i}", float(i))) for i in range(2000)])
+    writer.submit([Append("limit", SetConstraint("robot/limits/q", -1.0, 1.0, q))])
+    wanted = ["v7", "robot/limits/q"] + [f"nothing/{i}" for i in range(2000)]
+    reply = raw_query(cs, "kineverse/test/rpc/history", json.dumps({"v": 2, "paths": wanted}))
+    tags = [op["tag"] for op in reply["model"]["operations"]]
+    assert tags == ["robot", "v7", "limit"]  # what those paths depend on, nothing else
+    before = len(_symbols._by_key)
+    names = [f"stranger{i}__position" for i in range(5000)] + [q.name]
+    reply = raw_query(cs, "kineverse/test/rpc/constraints", json.dumps({"v": 2, "symbols": names}))
+    assert list(reply["constraints"]["data"]) == ["robot/limits/q"]
+    assert len(_symbols._by_key) == before  # unknown names appear in no constraint
+    bad = raw_query(cs, "kineverse/test/rpc/constraints", json.dumps({"v": 2, "symbols": ["q"]}))
+    assert bad["ok"] is False and bad["error"]["type"] == "SymbolError"
+    writer.close()

@@ -10,6 +10,7 @@ from typing import Any
 
 from .. import math as km
 from ..errors import SymbolError
+from ..math._symbols import known_symbol
 
 __all__ = ["read_joint_state"]
 
@@ -38,9 +39,9 @@ def read_joint_state(
 
 def _symbol(name: str, by_short: dict[str, km.Symbol]) -> Any:
     try:
-        if "__" in name:
-            return km.symbol_from_name(name)
+        if "__" in name:  # a symbol no model of this process has is of no use, and
+            return known_symbol(name)  # made from a peer's names it would stay forever
         found = by_short.get(name)  # (a symbol has no truth value: no `or` here)
-        return found if found is not None else km.Position(name)
+        return found if found is not None else known_symbol(f"{name}__position")
     except SymbolError:
         return None

@@ -199,6 +199,20 @@ def symbol_from_name(name: str) -> Symbol:
     return Symbol.of(dof, ORDER_NAMES.index(order))
 
 
+def known_symbol(name: str) -> Symbol | None:
+    """The typed symbol named ``name`` if this process has made it, else None; makes no
+    symbol (symbols live as long as the process: names from the network must not add
+    any that no model uses).
+
+    Raises:
+        SymbolError: as :func:`symbol_from_name`, if ``name`` is not a typed symbol name.
+    """
+    dof, sep, order = name.rpartition("__")
+    if not sep or order not in ORDER_NAMES:
+        symbol_from_name(name)  # raises, naming the expected form
+    return _by_key.get((dof, ORDER_NAMES.index(order)))
+
+
 def symbol_from_sx(sx: ca.SX) -> Symbol | None:
     """The typed symbol whose CasADi symbol is ``sx`` (a scalar symbolic SX), or None."""
     return _by_hash.get(sx.element_hash())

@@ -444,18 +444,31 @@ def dependencies(sequence: Sequence[tuple[str, Operation]], paths: Iterable[Path
     """Tags of the operations that the values at ``paths`` depend on, in sequence order.
 
     Walks backwards: an operation is needed if it writes a path overlapping a needed one;
-    then what it reads and the parents of what it writes are needed too.
+    then what it reads and the parents of what it writes are needed too. Overlaps are
+    looked up by prefix (O(depth) per path, not O(needed paths): a history request
+    naming 1,000 paths of a 2,000-operation model took 12 s).
     """
-    needed: set[Path] = set(paths)
+    needed: set[tuple[str, ...]] = set()
+    below: set[tuple[str, ...]] = set()  # every prefix of a needed path
+
+    def need(path: Path) -> None:
+        if path not in needed:
+            needed.add(path)
+            below.update(path[:i] for i in range(len(path) + 1))
+
+    def overlaps(path: Path) -> bool:  # one of the two is a prefix of the other
+        return path in below or any(path[:i] in needed for i in range(len(path)))
+
+    for p in paths:
+        need(p)
     keep: list[str] = []
-
-    def overlaps(path: Path) -> bool:
-        return any(path.overlaps(n) for n in needed)
-
     for tag, op in reversed(sequence):
         writes = op.writes()
         if any(overlaps(w) for w in writes):
             keep.append(tag)
-            needed.update(op.reads())
-            needed.update(w.parent for w in writes if len(w) > 1)
+            for r in op.reads():
+                need(r)
+            for w in writes:
+                if len(w) > 1:
+                    need(w.parent)
     return keep[::-1]

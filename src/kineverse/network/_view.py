@@ -10,7 +10,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from .. import math as km
+from ..math._symbols import known_symbol
 from ..model import Encoder, Operation, Path, Registry, save_sequence
 from ..model._constraint import ConstraintIndex, find_constraints
 from ..model._model import SNAPSHOT_FORMAT
@@ -98,7 +98,8 @@ class View:
         if names is None:
             found = dict(self._index.items())
         else:
-            found = self._index.affecting(km.symbol_from_name(n) for n in names)
+            known = (known_symbol(n) for n in names)  # unknown ones appear in no model
+            found = self._index.affecting(s for s in known if s is not None)
         enc = Encoder(self.registry)
         data = enc.encode({str(p): c for p, c in found.items()})
         return {"constraints": {"data": data, "exprs": enc.expr_table()}}
