@@ -15,6 +15,7 @@ from kineverse.model import (
     DEFAULT_REGISTRY,
     Append,
     Apply,
+    Create,
     Model,
     Operation,
     Output,
@@ -223,4 +224,34 @@ def test_reads_naming_many_paths_or_unknown_symbols_stay_cheap(net):  # noqa: F8
     assert len(_symbols._by_key) == before  # unknown names appear in no constraint
     bad = raw_query(cs, "kineverse/test/rpc/constraints", json.dumps({"v": 2, "symbols": ["q"]}))
     assert bad["ok"] is False and bad["error"]["type"] == "SymbolError"
+    writer.close()
+
+
+def nested_creates(base, levels):
+    path, changes = base, [Append(base, Create(base, {}))]
+    for i in range(levels):
+        path += "/a"
+        changes.append(Append(f"{base} {i}", Create(path, {})))
+    return changes
+
+
+def test_data_nested_deeper_than_a_client_can_read_is_refused(net):  # noqa: F811
+    """Paths nested 121 levels deep were accepted, then no new client could decode the
+    snapshot (MAX_DEPTH); 1,000 levels made the server's own snapshot fail (RecursionError)
+    and writes at depth 600 took seconds per part."""
+
+    _, _, cs, _, _ = net
+    writer = OperationsClient(cs, "test", timeout=30.0)
+    writer.submit(nested_creates("flat", 60))  # deep, but readable
+    with pytest.raises(ServerError, match="MAX_DEPTH") as info:
+        writer.submit(nested_creates("deep", 120))
+    assert info.value.limit == "MAX_DEPTH"
+    deep = "/".join(["x"] * 200)  # more parts than a path may have
+    op = {"type": "Create", "params": {"path": deep, "value": 1}}
+    doc = {"v": 2, "changes": [{"kind": "append", "tag": "deep", "op": op}]}
+    reply = raw_query(cs, "kineverse/test/rpc/change", json.dumps(doc))
+    assert reply["ok"] is False and "MAX_PARTS" in reply["error"]["message"]
+    late = ModelClient(cs, "test", timeout=30.0)  # the world stays joinable
+    assert late.has("flat/" + "/".join(["a"] * 60)) and not late.has("deep")
+    late.close()
     writer.close()

@@ -9,6 +9,10 @@ from ..errors import PathError
 __all__ = ["Path", "PathLike", "escape_part", "is_part", "unescape_part"]
 
 _FORBIDDEN = set("/*$?#") | {" ", "\t", "\n", "\r"}
+#: The most parts a path may have: a data tree as deep as a request can make it stays
+#: cheap to walk and encodable (writes at depth 600 took seconds per part; a tree 1,000
+#: levels deep could not be encoded at all).
+MAX_PARTS = 128
 
 
 def is_part(value: object) -> bool:
@@ -39,7 +43,8 @@ class Path(tuple):
     ``Path("a/b/c")``, ``Path(("a", "b", "c"))`` and ``Path("a") / "b" / "c"`` are equal
     and hash alike (a Path is a tuple of strings). The empty path is the root. Parts are
     non-empty and contain none of ``/ * $ ? #`` or whitespace (they map onto Zenoh keys);
-    list items are addressed by their decimal index.
+    list items are addressed by their decimal index. A path has at most
+    :data:`MAX_PARTS` parts (PathError).
     """
 
     __slots__ = ()
@@ -58,6 +63,12 @@ class Path(tuple):
                     "'/', '*', '$', '?', '#' or whitespace",
                     path=value,
                 )
+        if len(parts) > MAX_PARTS:
+            raise PathError(
+                f"path of {len(parts)} parts exceeds MAX_PARTS = {MAX_PARTS} "
+                f"({'/'.join(parts[:4])}/...)",
+                path="/".join(parts[:8]),
+            )
         return tuple.__new__(cls, parts)
 
     def __str__(self) -> str:

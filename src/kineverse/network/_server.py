@@ -21,6 +21,7 @@ from typing import Any
 import zenoh
 
 from ..errors import KineverseError, LimitError
+from ..math import MAX_DEPTH
 from ..model import DEFAULT_REGISTRY, Model, Path, Registry
 from ._changes import decode_changes, encode_changes
 from ._journal import Journal, JournalError, Record
@@ -54,6 +55,20 @@ def _error(exc: BaseException) -> str:
 
 def _payload(query: Any) -> bytes:
     return query.payload.to_bytes() if query.payload is not None else b""
+
+
+def _nesting(value: Any) -> int:
+    """How deep JSON containers nest in ``value`` (a scalar: 0)."""
+    deepest, stack = 0, [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = item.values()
+        elif not isinstance(item, list):
+            continue
+        deepest = max(deepest, depth)
+        stack.extend((v, depth + 1) for v in item if isinstance(v, (dict, list)))
+    return deepest
 
 
 def _dumps(doc: dict[str, Any]) -> str:
@@ -222,13 +237,30 @@ class ModelServer:
                 "changed": [str(p) for p in paths if top.is_prefix_of(p)],
             }
             if found:
-                text = _dumps({**doc, "snapshot": self.model.snapshot(top)})
+                snapshot = self.model.snapshot(top)
+                self._check_depth(top, snapshot["data"])
+                text = _dumps({**doc, "snapshot": snapshot})
                 if len(text) > MAX_MESSAGE_BYTES:
                     text = _dumps({**doc, "resync": True})
             else:
                 text = _dumps(doc)
             out.append((self.keys.model(top), text))
         return out
+
+    def _check_depth(self, top: Path, data: Any) -> None:
+        """A new client decodes the root snapshot, nested at most MAX_DEPTH deep: a batch
+        nesting the data deeper (through a deep path) would make the world unjoinable.
+        Each container above ``top`` adds at most 3 levels; only a possibly deep update
+        costs the root snapshot's exact check."""
+        if 3 * len(top) + _nesting(data) <= MAX_DEPTH:
+            return
+        if _nesting(self.model.snapshot()["data"]) > MAX_DEPTH:
+            raise LimitError(
+                f"the batch nests the model's data (at {top}) deeper than MAX_DEPTH = "
+                f"{MAX_DEPTH} levels, which no client could read; store it flatter",
+                limit="MAX_DEPTH",
+                value=str(top),
+            )
 
     def _publish(self, updates: list[tuple[str, str]], ops: str) -> None:
         try:
