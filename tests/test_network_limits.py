@@ -255,3 +255,29 @@ def test_data_nested_deeper_than_a_client_can_read_is_refused(net):  # noqa: F81
     assert late.has("flat/" + "/".join(["a"] * 60)) and not late.has("deep")
     late.close()
     writer.close()
+
+
+def test_remembered_retry_results_are_bounded_in_size(tmp_path):
+    """Replies kept for retries list the paths their batch changed: bounded by characters
+    too, not only by count (100,000 replies of 100,000-path batches would be gigabytes)."""
+    from kineverse.network import free_endpoint, open_session
+
+    endpoint = free_endpoint()
+    ss, cs = open_session(listen=[endpoint]), open_session(connect=[endpoint])
+    server = ModelServer(ss, "test", limits=Limits(remembered_chars=4000))
+    writer = OperationsClient(cs, "test", timeout=30.0)
+    try:
+        for k in range(20):
+            changes = [Append(f"s{k}/{i}", Set(f"v{k}_{i}", 1.0)) for i in range(20)]
+            writer.submit(changes, request_id=f"batch-{k}")
+        assert 1 <= len(server._results) < 20
+        assert server._remembered == sum(map(len, server._results.values())) <= 4000
+        version = server.model.version
+        again = [Append("s19/0", Set("v19_0", 2.0))]  # the newest id: still answered
+        assert writer.submit(again, request_id="batch-19") == version
+        assert server.model.version == version and server.model.get("v19_0") == 1.0
+    finally:
+        writer.close()
+        server.close()
+        cs.close()
+        ss.close()

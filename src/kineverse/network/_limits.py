@@ -24,3 +24,6 @@ class Limits:
     batch_seconds: float = 10.0
     #: request ids remembered for answering retries with the original result
     remembered_ids: int = 100_000
+    #: characters of the remembered results (a reply lists the paths its batch changed:
+    #: the oldest ids are forgotten first when their replies exceed this)
+    remembered_chars: int = 64 * 1024 * 1024

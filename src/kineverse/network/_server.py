@@ -104,6 +104,7 @@ class ModelServer:
         self.model = Model(registry=registry)
         self._lock = threading.Lock()  # writers only; readers use the committed view
         self._results: OrderedDict[str, str] = OrderedDict()  # request id -> reply
+        self._remembered = 0  # characters in _results
         self._versions = PathVersions()
         self._journal = Journal(journal, recover=recover) if journal is not None else None
         if self._journal is not None:
@@ -214,9 +215,15 @@ class ModelServer:
 
     def _remember(self, rid: str | None, text: str) -> str:
         if rid is not None:
+            old = self._results.pop(rid, None)
+            self._remembered -= len(old) if old is not None else 0
             self._results[rid] = text
-            while len(self._results) > self.limits.remembered_ids:
-                self._results.popitem(last=False)
+            self._remembered += len(text)
+            limits = self.limits
+            while len(self._results) > limits.remembered_ids or (
+                self._remembered > limits.remembered_chars and len(self._results) > 1
+            ):
+                self._remembered -= len(self._results.popitem(last=False)[1])
         return text
 
     def _updates(self, changed: list[str], version: int) -> list[tuple[str, str]]:

@@ -21,6 +21,8 @@ __all__ = ["PART_CHARS", "View", "parts"]
 
 #: Read answers longer than this are sent as several replies (see :func:`parts`).
 PART_CHARS = 4 * 1024 * 1024
+#: Characters of the answers one version keeps for late joiners asking the same again.
+CACHE_CHARS = 256 * 1024 * 1024
 
 
 class View:
@@ -41,6 +43,7 @@ class View:
         )
         self._index: ConstraintIndex | None = None
         self._answers: dict[tuple[str, str], list[str]] = {}
+        self._cached = 0  # characters in _answers
         self._lock = threading.Lock()
 
     def answer(
@@ -56,9 +59,11 @@ class View:
             reply = {"v": PROTOCOL_VERSION, "ok": True, "version": self.version}
             reply.update(make(self, doc))
             texts = parts(json.dumps(reply, allow_nan=False), self.version)
-            with self._lock:
-                if len(self._answers) < 64:
+            size = sum(map(len, texts))
+            with self._lock:  # a few answers, not many copies of a large model
+                if len(self._answers) < 64 and self._cached + size <= CACHE_CHARS:
                     self._answers[request] = texts
+                    self._cached += size
         return texts
 
     # -- the read queries ---------------------------------------------------------------------
