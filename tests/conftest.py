@@ -5,6 +5,9 @@ import pytest
 
 # Keep compiled C libraries of the test run out of the user's cache.
 os.environ.setdefault("KINEVERSE_CACHE_DIR", tempfile.mkdtemp(prefix="kineverse-test-cache-"))
+# MuJoCo picks its OpenGL backend when first imported, and a test file may import it before
+# kineverse.sim sets this (GLFW without a display aborts the process when a renderer is made).
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 @pytest.fixture

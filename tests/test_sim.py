@@ -345,3 +345,30 @@ def test_an_unstable_step_is_restored_not_reset(sim):
     sim.data.qvel[sim._vadr[DRAWER]] = 1e30
     sim.step(2)
     assert sim.instabilities == 2 and sim.positions([DRAWER])[DRAWER] == pytest.approx(0.0)
+
+
+def test_mujoco_imported_first_without_a_display_falls_back_instead_of_aborting(tmp_path):
+    """MuJoCo imported before kineverse.sim, no MUJOCO_GL, no display: MuJoCo chose GLFW,
+    whose context aborts the process; the renderer falls back to the top view and says why."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import mujoco\n"
+        "from kineverse.kinematics import load_urdf\n"
+        "from kineverse.model import Model\n"
+        "from kineverse.sim import Renderer, Simulation\n"
+        "from robots import URDFS\n"
+        "m = Model(); load_urdf(m, URDFS['ur5'], prefix='ur5')\n"
+        "r = Renderer(Simulation(m, robots=['ur5']), width=40, height=30)\n"
+        "print(r.backend, r.render().shape); print(r.reason)\n"
+    )
+    unset = ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")
+    env = {k: v for k, v in os.environ.items() if k not in unset}
+    env["PYTHONPATH"] = os.pathsep.join([os.path.dirname(__file__), env.get("PYTHONPATH", "")])
+    cmd = [sys.executable, "-c", code]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("model (30, 40, 3)")
+    assert "MUJOCO_GL=egl" in done.stdout

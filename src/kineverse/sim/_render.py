@@ -35,13 +35,14 @@ class Renderer:
 
         self.sim = sim
         self.width, self.height = width, height
-        self.reason = ""
         self._renderer: Any = None
         self._mj = sim.mj
-        try:
-            self._renderer = mujoco.Renderer(sim.mj, height, width)
-        except Exception as exc:  # no EGL/OSMesa: GL errors of several kinds
-            self.reason = f"{type(exc).__name__}: {exc}"
+        self.reason = _unusable_backend()
+        if not self.reason:
+            try:
+                self._renderer = mujoco.Renderer(sim.mj, height, width)
+            except Exception as exc:  # no EGL/OSMesa: GL errors of several kinds
+                self.reason = f"{type(exc).__name__}: {exc}"
         self.camera = mujoco.MjvCamera()
         self.camera.lookat[:] = lookat
         self.camera.distance, self.camera.azimuth = distance, azimuth
@@ -127,3 +128,21 @@ class FrameRecorder:
         self.renderer.close()
         return {"directory": str(self.directory), "count": len(self.files),
                 "backend": backend, "reason": self.renderer.reason}  # fmt: skip
+
+
+def _unusable_backend() -> str:
+    """Why MuJoCo's renderer cannot be made here ("" if it can): MuJoCo chose GLFW because
+    it was imported before ``kineverse.sim`` set ``MUJOCO_GL``, and there is no display
+    (making that context aborts the process instead of raising)."""
+    import os
+
+    from mujoco import gl_context
+
+    backend = getattr(gl_context.GLContext, "__module__", "")
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if backend.endswith("glfw") and not display:
+        return (
+            "MuJoCo was imported before kineverse.sim without MUJOCO_GL and there is no "
+            "display: set MUJOCO_GL=egl (or import kineverse.sim first)"
+        )
+    return ""
